@@ -44,6 +44,9 @@ pub enum Method {
 }
 
 impl Method {
+    /// Every method, in the order reports list them.
+    pub const ALL: [Method; 3] = [Method::Tessellation, Method::Subdivision, Method::Clipping];
+
     pub fn name(self) -> &'static str {
         match self {
             Method::Tessellation => "tessellation",

@@ -265,7 +265,7 @@ fn approximate_twist_deviates_from_exact_and_bound_holds() {
 fn exact_twist_renders_with_every_method_without_nan() {
     let scene = load(&twisted("exact"), 0.0).unwrap();
     assert_eq!(scene.objects[0].patches[0].degree_u(), 12);
-    for method in [Method::Subdivision, Method::Clipping, Method::Tessellation] {
+    for method in Method::ALL {
         let accel = Accel::build(
             &scene.objects,
             &AccelOptions {

@@ -29,7 +29,7 @@ fn render_with(scene: &Scene, method: Method, options: &RenderOptions) -> Film {
     render(scene, &accel, options).0
 }
 
-const METHODS: [Method; 3] = [Method::Subdivision, Method::Clipping, Method::Tessellation];
+const METHODS: [Method; 3] = Method::ALL;
 
 /// A bilinear quad z = 0 over [−1, 1]² written as a one-patch model file.
 fn write_quad_model(dir: &Path) -> PathBuf {

@@ -110,7 +110,7 @@ fn no_self_hits_at_any_scale_for_any_method() {
     let mut report = Vec::new();
     let mut failed = false;
     for scale in [1e-4, 1.0, 1e4] {
-        for method in [Method::Subdivision, Method::Clipping, Method::Tessellation] {
+        for method in Method::ALL {
             let (traced, self_hits) = count_self_hits(scale, method);
             report.push(format!(
                 "scale {scale:e} {}: {self_hits} self-hits of {traced}",

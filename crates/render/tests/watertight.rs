@@ -75,7 +75,7 @@ fn camera_inside_a_closed_model_sees_it_in_every_pixel() {
         (DVec3::new(-0.3, 0.25, -0.2), DVec3::new(-1.0, -1.0, -1.0)),
     ];
     let mut failures = Vec::new();
-    for method in [Method::Subdivision, Method::Clipping, Method::Tessellation] {
+    for method in Method::ALL {
         for (eye, toward) in views {
             let missed = missed_pixels(&dir, eye, eye + toward, method);
             if !missed.is_empty() {
