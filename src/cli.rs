@@ -20,6 +20,8 @@ pub enum Command {
     Info(InfoArgs),
     /// Render one view per intersection method and compare speed, memory and accuracy.
     Compare(crate::compare::CompareArgs),
+    /// Measure Mrays/s, work per ray and bytes of every method for 1 and 2 threads.
+    Bench(crate::bench::BenchArgs),
 }
 
 impl Default for Command {

@@ -1,5 +1,6 @@
 //! `patchtrace`: render Bézier-patch scenes, inspect models, compare intersection methods.
 
+mod bench;
 mod cli;
 mod compare;
 mod frames;
@@ -18,6 +19,7 @@ fn main() -> ExitCode {
         Command::Render(args) => render_cmd::run(&args),
         Command::Info(args) => info::run(&args),
         Command::Compare(args) => compare::run(&args),
+        Command::Bench(args) => bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
