@@ -443,6 +443,20 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     if threads.is_empty() {
         bail!("--threads names no thread count");
     }
+    // Found out now rather than after minutes of measuring.
+    if let Some(path) = &args.json {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        if !dir.is_dir() {
+            bail!(
+                "cannot write {}: {} is not a directory",
+                path.display(),
+                dir.display()
+            );
+        }
+    }
     if args.scaling {
         return run_scaling(args, &threads);
     }
