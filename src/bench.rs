@@ -97,7 +97,7 @@ pub struct BenchArgs {
     /// (OMP_NUM_THREADS = each thread count) and give every method's ratio to it.
     #[arg(long, value_name = "PATH", conflicts_with = "scaling")]
     pub embree: Option<PathBuf>,
-    /// Measure k×k grids of the tea set (k = 1, 2, 4, 8, 12) seen from above at an angle.
+    /// Measure k×k grids of the tea set (k = 1, 2, 4, 8, 12) seen from the front, 50° above.
     #[arg(long)]
     pub scaling: bool,
     /// Largest grid of --scaling.
@@ -478,11 +478,12 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     } else {
         unique(&args.methods)
     };
+    let tolerance = args
+        .tolerance
+        .unwrap_or(patchtrace_patch::DEFAULT_TOLERANCE);
     let accel_options = |method| AccelOptions {
         method,
-        tolerance: args
-            .tolerance
-            .unwrap_or(patchtrace_patch::DEFAULT_TOLERANCE),
+        tolerance,
         tess_grid: args.tess_grid,
     };
     let integrator: IntegratorKind = args.integrator.into();
@@ -560,7 +561,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         spp: args.spp,
         integrator: integrator.name().into(),
         repeat: args.repeat,
-        tolerance: accel_options(Method::default()).tolerance,
+        tolerance,
         tess_grid: args.tess_grid,
         patches: scene.objects.iter().map(|o| o.patches.len()).sum(),
         embree: embree_runs,
