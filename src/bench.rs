@@ -1105,9 +1105,13 @@ fn bench_table(report: &Report) -> String {
     out += &aligned(&rows);
     out += &format!(
         "(Mrays/s of the best render; vs-embree: over embree-ref's Mrays/s at the same thread \
-         count; speed-up: over the same method's at {fewest} thread{})\n\n",
+         count; speed-up: over the same method's at {fewest} thread{})\n",
         if fewest == 1 { "" } else { "s" }
     );
+    if let Some(warning) = view_mismatch(report) {
+        out += &warning;
+    }
+    out.push('\n');
 
     let mut headers = vec!["method", "rays"];
     headers.extend(WORK_HEADERS);
@@ -1145,6 +1149,25 @@ fn bench_table(report: &Report) -> String {
             and Newton iterations, triangle tests; BVH traversal steps are not counted; \
             embree-ref counts vertices and indices only)\n";
     out
+}
+
+/// A warning when embree-ref's hit count is more than 1 % of the pixels away from every
+/// method's (same view, same surface: they differ only along the silhouette).
+fn view_mismatch(report: &Report) -> Option<String> {
+    let embree = report.embree.iter().find_map(|e| e.hits)?;
+    let ours: Vec<u64> = report.runs.iter().filter_map(|r| r.hits).collect();
+    let pixels = u64::from(report.width) * u64::from(report.height);
+    let close = |h: u64| h.abs_diff(embree) * 100 <= pixels;
+    if ours.is_empty() || ours.iter().copied().any(close) {
+        return None;
+    }
+    Some(format!(
+        "warning: embree-ref hit {embree} pixels, the methods {}: is it tracing the same view?\n",
+        ours.iter()
+            .map(u64::to_string)
+            .collect::<Vec<_>>()
+            .join(", ")
+    ))
 }
 
 fn scaling_table(report: &ScalingReport) -> String {
@@ -1257,6 +1280,59 @@ mod tests {
         assert_eq!(m(&[3, 1, 2]).median(), Duration::from_secs(2));
         assert_eq!(m(&[4, 1, 2, 3]).median(), Duration::from_millis(2500));
         assert_eq!(m(&[4, 1, 2, 3]).best(), Duration::from_secs(1));
+    }
+
+    #[test]
+    fn a_different_view_is_flagged() {
+        let run = |hits| Run {
+            method: "subdivision".into(),
+            threads: 1,
+            build_seconds: 0.0,
+            render_seconds: vec![1.0],
+            render_seconds_best: 1.0,
+            render_seconds_median: 1.0,
+            mrays_per_second_best: 1.0,
+            mrays_per_second_median: 1.0,
+            rays: 10_000,
+            hits: Some(hits),
+            work_per_ray: WorkPerRay::default(),
+            cap_hits: 0,
+            primitives: 1,
+            geometry_bytes: 1,
+            bvh_bytes: 1,
+            speedup: None,
+            embree_ratio: None,
+        };
+        let embree = EmbreeRun {
+            threads: 1,
+            reported_threads: Some(1),
+            triangles: None,
+            build_seconds: None,
+            geometry_bytes: None,
+            hits: Some(5000),
+            trace_seconds: 1.0,
+            mrays_per_second: 1.0,
+            speedup: None,
+        };
+        let report = |hits: u64| Report {
+            scene: String::new(),
+            machine: machine(),
+            width: 100,
+            height: 100,
+            spp: 1,
+            integrator: "depth".into(),
+            repeat: 1,
+            tolerance: 1e-9,
+            tess_grid: 64,
+            patches: 1,
+            embree: vec![EmbreeRun { ..embree }],
+            runs: vec![run(hits)],
+        };
+        // 1 % of 10 000 pixels is 100.
+        assert_eq!(view_mismatch(&report(5100)), None);
+        assert_eq!(view_mismatch(&report(4900)), None);
+        assert!(view_mismatch(&report(5101)).is_some());
+        assert!(view_mismatch(&report(4000)).is_some());
     }
 
     #[test]

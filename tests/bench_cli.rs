@@ -217,6 +217,11 @@ fn embree_ref_gets_the_scene_view_per_thread_count() {
     assert_eq!(embree_rows.len(), 3, "{table}");
     assert_eq!(embree_rows[0][5], "1.54", "{table}");
     assert_eq!(embree_rows[0][7], "1.00", "{table}");
+    // The stand-in's 1000 hits are not the teapot's ~830 pixels at 64×48: the table says so.
+    assert!(
+        table.contains("warning: embree-ref hit 1000 pixels, the methods"),
+        "{table}"
+    );
 
     // One call per thread count, each with the whole view.
     let args = std::fs::read_to_string(dir.join("args.txt")).unwrap();
