@@ -154,9 +154,20 @@ struct TriangleSet {
     flip: Vec<bool>,
 }
 
+/// Subdivision patches whose cached leaves (sub-patches) are the BVH's primitives, so that
+/// one BVH over the whole scene replaces the per-patch quadtrees: a ray descends the SAH
+/// tree straight to the few leaves it meets instead of testing every patch box it crosses
+/// and then each patch's tree.
+#[derive(Debug)]
+struct LeafSet {
+    patches: PatchSet<SubdivisionIntersector>,
+    /// Per BVH slot: (index into `patches`, leaf index within that patch).
+    leaves: Vec<(u32, u32)>,
+}
+
 #[derive(Debug)]
 enum Primitives {
-    Subdivision(PatchSet<SubdivisionIntersector>),
+    Subdivision(LeafSet),
     Clipping(PatchSet<ClippingIntersector>),
     Triangles(TriangleSet),
 }
@@ -237,7 +248,7 @@ impl Accel {
                 let set = Self::patch_set(&patches, |p| {
                     SubdivisionIntersector::new(p, options.tolerance)
                 });
-                Self::finish_patches(set, pad, Method::Subdivision, Primitives::Subdivision)
+                Self::build_leaves(set, pad)
             }
             Method::Clipping => {
                 let set =
@@ -288,6 +299,36 @@ impl Accel {
             geometry_bytes,
             bvh_bytes,
             primitive_count,
+        }
+    }
+
+    fn build_leaves(patches: PatchSet<SubdivisionIntersector>, pad: f32) -> Accel {
+        let mut leaves = Vec::new();
+        let mut boxes = Vec::new();
+        for (p, intersector) in patches.intersectors.iter().enumerate() {
+            for leaf in 0..intersector.leaf_count() {
+                leaves.push((p as u32, leaf));
+                boxes.push(to_bvh_aabb(intersector.leaf_bounds(leaf), pad));
+            }
+        }
+        let bvh = build_bvh(&boxes);
+        let leaves = reorder(&leaves, &bvh.primitive_indices);
+        let geometry_bytes = patches
+            .intersectors
+            .iter()
+            .map(|i| i.bytes())
+            .sum::<usize>();
+        let bvh_bytes = bvh_bytes(&bvh)
+            + leaves.len() * std::mem::size_of::<(u32, u32)>()
+            + patches.ids.len() * std::mem::size_of::<PrimitiveId>()
+            + patches.flip.len();
+        Accel {
+            bvh,
+            primitive_count: leaves.len(),
+            primitives: Primitives::Subdivision(LeafSet { patches, leaves }),
+            method: Method::Subdivision,
+            geometry_bytes,
+            bvh_bytes,
         }
     }
 
@@ -391,7 +432,7 @@ impl Accel {
         let mut hit = RayHit::none();
         match &self.primitives {
             Primitives::Subdivision(set) => {
-                Self::intersect_patches(&self.bvh, set, ray, bvh_ray, &mut hit, work)
+                Self::intersect_leaves(&self.bvh, set, ray, bvh_ray, &mut hit, work)
             }
             Primitives::Clipping(set) => {
                 Self::intersect_patches(&self.bvh, set, ray, bvh_ray, &mut hit, work)
@@ -473,9 +514,42 @@ impl Accel {
             }
         });
         let (slot, h) = best?;
+        Some(Self::surface_hit(set, slot, h))
+    }
+
+    fn intersect_leaves(
+        bvh: &Bvh2,
+        set: &LeafSet,
+        ray: &Ray,
+        bvh_ray: BvhRay,
+        hit: &mut RayHit,
+        work: &mut Work,
+    ) -> Option<SurfaceHit> {
+        let frame = RayFrame::new(ray)?;
+        let mut best = None;
+        let mut t_max = ray.t_max;
+        bvh.ray_traverse(bvh_ray, hit, |_, slot| {
+            let (patch, leaf) = set.leaves[slot];
+            let intersector = &set.patches.intersectors[patch as usize];
+            match intersector.intersect_leaf(&frame.with_t_max(t_max), leaf, work) {
+                Some(root) if root.t >= ray.t_min && root.t <= t_max => {
+                    t_max = root.t;
+                    best = Some((patch as usize, root));
+                    round_up_f32(root.t)
+                }
+                _ => f32::INFINITY,
+            }
+        });
+        let (patch, root) = best?;
+        let h = set.patches.intersectors[patch].hit_from_root(&root);
+        Some(Self::surface_hit(&set.patches, patch, h))
+    }
+
+    /// The scene's hit record of patch `slot`'s hit.
+    fn surface_hit<I>(set: &PatchSet<I>, slot: usize, h: PatchHit) -> SurfaceHit {
         let id = set.ids[slot];
         let normal = if set.flip[slot] { -h.normal } else { h.normal };
-        Some(SurfaceHit {
+        SurfaceHit {
             t: h.t,
             point: h.point,
             normal,
@@ -487,7 +561,7 @@ impl Accel {
             error: h.error,
             object: id.object,
             patch: id.patch,
-        })
+        }
     }
 
     /// Whether anything is hit with t ∈ [ray.t_min, ray.t_max] (shadow rays).
@@ -498,7 +572,20 @@ impl Accel {
         // ray_traverse_miss stops at the first primitive whose returned t is below the f32
         // t_max; report a hit as −∞.
         let miss = match &self.primitives {
-            Primitives::Subdivision(set) => self.patches_miss(set, ray, bvh_ray, work),
+            Primitives::Subdivision(set) => {
+                let Some(frame) = RayFrame::new(ray) else {
+                    return false;
+                };
+                self.bvh.ray_traverse_miss(bvh_ray, |_, slot| {
+                    let (patch, leaf) = set.leaves[slot];
+                    let intersector = &set.patches.intersectors[patch as usize];
+                    if intersector.intersect_leaf(&frame, leaf, work).is_some() {
+                        f32::NEG_INFINITY
+                    } else {
+                        f32::INFINITY
+                    }
+                })
+            }
             Primitives::Clipping(set) => self.patches_miss(set, ray, bvh_ray, work),
             Primitives::Triangles(set) => {
                 let Some(wt) = WatertightRay::new(ray) else {

@@ -54,8 +54,9 @@ pub const LEAF_FLATNESS: f64 = 1e-3;
 /// that belongs to a neighbouring leaf, which the ray also reaches.
 pub const LEAF_MARGIN: f64 = 0.5;
 
-/// Below this |cos θ| between the ray and the normal at a root, a twin is searched for
-/// whatever the leaf's normal cone says, in case the sampled normals miss a narrow crease.
+/// Below this |cos θ| between the ray and the normal at a root (≈ 3° from tangent), a twin
+/// is searched for whatever the leaf's normal cone says, in case the sampled normals miss a
+/// narrow crease, and from every start (see `leaf_root`).
 pub const MIN_TWIN_COS: f64 = 0.05;
 
 /// Added to the half-angle of a leaf's sampled normal cone (radians, ≈ 3°), against normals
@@ -358,8 +359,16 @@ impl SubdivisionIntersector {
     /// that fails) from its four quarter points, each confined to the leaf grown by [`LEAF_MARGIN`]. A grazing root
     /// (where the leaf's normal cone reaches the plane perpendicular to the ray) may have a nearer twin on the other side of the fold
     /// where the ray touches the surface: deflated Newton ([`newton::refine_twin`]) from
-    /// [`newton::twin_start`], then from the leaf's centre and quarter points, looks for a
-    /// root strictly before it.
+    /// [`newton::twin_start`] looks for a root strictly before it, and, where that model is
+    /// degenerate or the ray is nearly tangent (|cos θ| < [`MIN_TWIN_COS`]), so does deflated
+    /// Newton from the leaf's centre and quarter points.
+    ///
+    /// The model alone finds nearly every twin, and the leaf starts cost ~35 evaluations of
+    /// S when they fail, which they nearly always do: on the view of
+    /// `scenes/bench-teapot.toml` (1024×768, 213 228 hits, 24 634 twin searches) the
+    /// model finds 607 of the 623 twins that all starts find; the rule keeps 617 and a third
+    /// of the evaluations (3.08 → 2.20 per ray). The six it loses have |cos θ| of 0.05–0.34
+    /// and a relative depth error of 8e-4–2e-2.
     fn leaf_root(
         &self,
         frame: &RayFrame,
@@ -401,9 +410,12 @@ impl SubdivisionIntersector {
             (0.75, 0.75),
         ]
         .map(|(a, b)| (u0 + a * h, v0 + b * h));
+        let cos = root.cos_incidence.abs();
+        let exhaustive = model.is_none() || cos.is_nan() || cos < MIN_TWIN_COS;
+        let leaf_starts = if exhaustive { &leaf_starts[..] } else { &[] };
         model
             .into_iter()
-            .chain(leaf_starts)
+            .chain(leaf_starts.iter().copied())
             .find_map(|start| {
                 newton::refine_twin(
                     &self.patch,
@@ -416,6 +428,52 @@ impl SubdivisionIntersector {
                 )
             })
             .or(Some(root))
+    }
+
+    /// The number of leaves, 4^depth: the primitives this patch contributes to an outer BVH
+    /// (see [`Self::intersect_leaf`]).
+    pub fn leaf_count(&self) -> u32 {
+        1 << (2 * self.depth)
+    }
+
+    /// A box containing leaf `leaf` (row-major over the 2^depth × 2^depth leaf grid, v
+    /// index first): the box of its four corners grown by the leaf's radius, since the leaf
+    /// lies within that radius of the bilinear patch of its corners, which lies in their
+    /// convex hull.
+    pub fn leaf_bounds(&self, leaf: u32) -> Aabb {
+        let side = 1usize << self.depth;
+        let (iu, iv) = (leaf as usize % side, leaf as usize / side);
+        let k = iv * (side + 1) + iu;
+        let corners = [k, k + 1, k + side + 1, k + side + 2].map(|c| {
+            let [x, y, z] = self.corners[c];
+            DVec3::new(x as f64, y as f64, z as f64)
+        });
+        Aabb::from_points(&corners).padded(self.leaf_radius[leaf as usize] as f64)
+    }
+
+    /// The root of the ray (in `frame`) on leaf `leaf`, for callers that put the leaves
+    /// under their own BVH instead of this patch's quadtree: the leaf test and Newton finish
+    /// of the quadtree traversal, with the same accuracy (Newton converges on the patch
+    /// itself, to the tolerance) and the same guarantee that a ray meeting the leaf finds a
+    /// root there or in a neighbouring leaf. Turn the closest root into a hit with
+    /// [`Self::hit_from_root`].
+    #[inline]
+    pub fn intersect_leaf(
+        &self,
+        frame: &RayFrame,
+        leaf: u32,
+        work: &mut Work,
+    ) -> Option<newton::NewtonRoot> {
+        let side = 1u32 << self.depth;
+        let (iu, iv) = (leaf % side, leaf / side);
+        work.nodes_visited += 1;
+        let (_, s, t) = self.leaf_start(frame, iu, iv)?;
+        self.leaf_root(frame, iu, iv, (s, t), work)
+    }
+
+    /// The hit record of a root found by [`Self::intersect_leaf`].
+    pub fn hit_from_root(&self, root: &newton::NewtonRoot) -> PatchHit {
+        newton::hit_from_root(&self.patch, &self.tolerance, root)
     }
 
     /// [`PatchIntersector::intersect`] with the ray's frame computed by the caller, once per
@@ -504,7 +562,7 @@ impl SubdivisionIntersector {
                 len += 1;
             }
         }
-        closest.map(|root| newton::hit_from_root(&self.patch, &self.tolerance, &root))
+        closest.map(|root| self.hit_from_root(&root))
     }
 }
 
