@@ -2,9 +2,11 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Once;
 use std::time::Instant;
 
 use anyhow::{Context as _, bail};
+use patchtrace_render::output::exit_removing_temporary_files;
 use patchtrace_render::{
     Accel, AccelOptions, Format, IntegratorKind, Method, RenderOptions, Scene, Stats, crop_window,
     render, write_image,
@@ -54,7 +56,29 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
+/// Exit status after an interrupt: 128 + SIGINT, as shells report a Ctrl-C'd command.
+const INTERRUPTED: i32 = 130;
+
+/// From here on, Ctrl-C, SIGTERM and SIGHUP end the process with status [`INTERRUPTED`]
+/// after removing the temporary file of any image being written, so an interrupted render
+/// leaves no partial output (images already complete stay). Installed once per process.
+fn exit_cleanly_on_interrupt() {
+    static INSTALL: Once = Once::new();
+    INSTALL.call_once(|| {
+        let handler = || {
+            eprintln!("patchtrace: interrupted");
+            exit_removing_temporary_files(INTERRUPTED)
+        };
+        if let Err(e) = ctrlc::set_handler(handler) {
+            eprintln!(
+                "patchtrace: warning: cannot catch Ctrl-C ({e}); an interrupted write may leave a temporary file"
+            );
+        }
+    });
+}
+
 pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
+    exit_cleanly_on_interrupt();
     if let Some(frames) = args.frames {
         return crate::frames::run(args, frames);
     }

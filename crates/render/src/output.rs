@@ -2,8 +2,13 @@
 //!
 //! Files are written under a temporary name in the destination's directory and renamed into
 //! place, so a failed or interrupted run never leaves a partial image under the real name.
+//! Temporary files in flight are registered process-wide, so that an interrupt handler can
+//! remove them before the process ends ([`exit_removing_temporary_files`]).
 
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use exr::prelude::{
     AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, SmallVec, Vec2,
@@ -54,27 +59,90 @@ fn temporary_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
 
+/// The temporary files this process is writing. Its lock is held while one is created or
+/// renamed into place, and by [`exit_removing_temporary_files`] until the process is gone, so
+/// a file is never created or renamed after that removal.
+static IN_FLIGHT: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn in_flight() -> MutexGuard<'static, Vec<PathBuf>> {
+    // The list stays valid whatever panicked while holding the lock.
+    IN_FLIGHT.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Ends the process with exit status `code` after removing every temporary file that
+/// [`write_image`] is writing: for an interrupt (Ctrl-C, SIGTERM) handler, which then leaves
+/// neither a temporary file nor a partial image. An image already renamed into place is
+/// complete and stays. Never returns: it holds the registry's lock until the process exits,
+/// so writes in other threads block instead of creating or renaming a file.
+///
+/// On Unix a file still open in a writing thread is unlinked all the same (the writes go to
+/// an orphaned inode that the exit frees).
+pub fn exit_removing_temporary_files(code: i32) -> ! {
+    let files = in_flight();
+    for file in files.iter() {
+        let _ = std::fs::remove_file(file);
+    }
+    std::process::exit(code)
+}
+
+/// A file being written under a temporary name, registered in [`IN_FLIGHT`]; removed (and
+/// unregistered) when dropped unless [`Self::persist`] renamed it into place.
+#[derive(Debug)]
+struct TemporaryFile {
+    path: PathBuf,
+    persisted: bool,
+}
+
+impl TemporaryFile {
+    fn create(path: PathBuf) -> std::io::Result<(TemporaryFile, File)> {
+        let mut files = in_flight();
+        let file = File::create(&path)?;
+        files.push(path.clone());
+        let tmp = TemporaryFile {
+            path,
+            persisted: false,
+        };
+        Ok((tmp, file))
+    }
+
+    /// Renames the file to `to`; on failure it is removed (by the drop).
+    fn persist(mut self, to: &Path) -> std::io::Result<()> {
+        let mut files = in_flight();
+        std::fs::rename(&self.path, to)?;
+        files.retain(|f| *f != self.path);
+        self.persisted = true;
+        Ok(())
+    }
+}
+
+impl Drop for TemporaryFile {
+    fn drop(&mut self) {
+        if !self.persisted {
+            let mut files = in_flight();
+            let _ = std::fs::remove_file(&self.path);
+            files.retain(|f| *f != self.path);
+        }
+    }
+}
+
 /// Writes `film` to `path` (format by extension) atomically.
 pub fn write_image(film: &Film, path: &Path) -> Result<(), OutputError> {
     let format = Format::from_path(path)?;
-    let tmp = temporary_path(path);
     let err = |message: String| OutputError::Write {
         path: path.display().to_string(),
         message,
     };
-    let result = match format {
-        Format::Png => write_png(film, &tmp),
-        Format::Exr => write_exr(film, &tmp),
-    };
-    if let Err(message) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(message));
+    let (tmp, file) =
+        TemporaryFile::create(temporary_path(path)).map_err(|e| err(e.to_string()))?;
+    let mut writer = BufWriter::new(file);
+    match format {
+        Format::Png => write_png(film, &mut writer),
+        Format::Exr => write_exr(film, &mut writer),
     }
-    if let Err(e) = std::fs::rename(&tmp, path) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(e.to_string()));
-    }
-    Ok(())
+    .and_then(|()| writer.flush().map_err(|e| e.to_string()))
+    .map_err(err)?;
+    drop(writer);
+    tmp.persist(path).map_err(|e| err(e.to_string()))
 }
 
 /// The film's colours as 8-bit sRGB, row by row.
@@ -85,15 +153,15 @@ pub fn srgb8(film: &Film) -> Vec<u8> {
         .collect()
 }
 
-fn write_png(film: &Film, path: &Path) -> Result<(), String> {
+fn write_png(film: &Film, out: &mut (impl Write + Seek)) -> Result<(), String> {
     let image = image::RgbImage::from_raw(film.width, film.height, srgb8(film))
         .ok_or_else(|| "image buffer size mismatch".to_string())?;
     image
-        .save_with_format(path, image::ImageFormat::Png)
+        .write_to(out, image::ImageFormat::Png)
         .map_err(|e| e.to_string())
 }
 
-fn write_exr(film: &Film, path: &Path) -> Result<(), String> {
+fn write_exr(film: &Film, out: &mut (impl Write + Seek)) -> Result<(), String> {
     let n = film.color.len();
     let mut channels: Vec<(&str, Vec<f32>)> = vec![
         ("R", Vec::with_capacity(n)),
@@ -128,7 +196,7 @@ fn write_exr(film: &Film, path: &Path) -> Result<(), String> {
     );
     Image::from_layer(layer)
         .write()
-        .to_file(path)
+        .to_buffered(out)
         .map_err(|e| e.to_string())
 }
 
