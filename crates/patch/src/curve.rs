@@ -129,10 +129,19 @@ impl_control_point_for_vector!(DVec2 => 2, DVec3 => 3);
 
 /// Runs `f` on a scratch copy of `points`: on the stack for up to `MAX_DEGREE + 1` points,
 /// otherwise on the heap, so that no routine here panics on a long slice.
+///
+/// Curves of degree ≤ 7 (every model's, and the tensor rows of bicubic patches) get a buffer
+/// of 8 points: zeroing the full 64-point one cost more than the de Casteljau triangle of a
+/// cubic (callgrind: a quarter of the evaluation's instructions went to `memset`).
 #[inline]
 fn with_scratch<P: ControlPoint, R>(points: &[P], f: impl FnOnce(&mut [P]) -> R) -> R {
+    const SMALL: usize = 8;
     let n = points.len();
-    if n <= MAX_DEGREE + 1 {
+    if n <= SMALL {
+        let mut buf = [P::ZERO; SMALL];
+        buf[..n].copy_from_slice(points);
+        f(&mut buf[..n])
+    } else if n <= MAX_DEGREE + 1 {
         let mut buf = [P::ZERO; MAX_DEGREE + 1];
         buf[..n].copy_from_slice(points);
         f(&mut buf[..n])

@@ -150,7 +150,42 @@ impl BezierPatch {
     }
 
     /// S(u, v) with ∂S/∂u and ∂S/∂v.
+    ///
+    /// Bicubic patches (the tea set, and the renderer's common case) are summed in the
+    /// explicit cubic Bernstein basis, several times faster than de Casteljau, which handles
+    /// every other degree. Both stay within the bounds of `first_derivative_error` and of
+    /// `newton::NewtonTolerance::eval_error`: a basis value Bⱼ³ or dBⱼ³/du carries ≤ 5
+    /// roundings, a product of two ≤ 11, and the 16-term sum adds 15, against the 3(m + n) + 2
+    /// = 20 levels of de Casteljau, on the same Σ|dBⱼ³| ≤ 2m scale.
     pub fn eval_derivatives(&self, u: f64, v: f64) -> PatchPoint {
+        if self.degree_u == 3 && self.degree_v == 3 {
+            return self.eval_derivatives_bicubic(u, v);
+        }
+        self.eval_derivatives_de_casteljau(u, v)
+    }
+
+    #[inline]
+    fn eval_derivatives_bicubic(&self, u: f64, v: f64) -> PatchPoint {
+        let (bu, du) = cubic_basis(u);
+        let (bv, dv) = cubic_basis(v);
+        let p = &self.points;
+        let (mut point, mut s_u, mut s_v) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+        for (i, line) in p.chunks_exact(4).enumerate().take(4) {
+            let value = bu[0] * line[0] + bu[1] * line[1] + bu[2] * line[2] + bu[3] * line[3];
+            let slope = du[0] * line[0] + du[1] * line[1] + du[2] * line[2] + du[3] * line[3];
+            point += bv[i] * value;
+            s_v += dv[i] * value;
+            s_u += bv[i] * slope;
+        }
+        PatchPoint {
+            point,
+            du: s_u,
+            dv: s_v,
+        }
+    }
+
+    /// [`Self::eval_derivatives`] by de Casteljau, for any degree.
+    pub fn eval_derivatives_de_casteljau(&self, u: f64, v: f64) -> PatchPoint {
         let mut value = [DVec3::ZERO; MAX_DEGREE + 1];
         let mut slope = [DVec3::ZERO; MAX_DEGREE + 1];
         for i in 0..=self.degree_v {
@@ -521,6 +556,23 @@ impl BezierPatch {
     }
 }
 
+/// The cubic Bernstein polynomials Bᵢ³(t) and their derivatives
+/// dBᵢ³/dt = 3(Bᵢ₋₁² − Bᵢ²).
+#[inline]
+fn cubic_basis(t: f64) -> ([f64; 4], [f64; 4]) {
+    let s = 1.0 - t;
+    let (s2, t2) = (s * s, t * t);
+    (
+        [s2 * s, 3.0 * s2 * t, 3.0 * s * t2, t2 * t],
+        [
+            -3.0 * s2,
+            3.0 * s * (s - 2.0 * t),
+            3.0 * t * (2.0 * s - t),
+            3.0 * t2,
+        ],
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -577,6 +629,23 @@ mod tests {
     /// loses everything below ~1e-8).
     fn angle(a: DVec3, b: DVec3) -> f64 {
         a.cross(b).length().atan2(a.dot(b))
+    }
+
+    #[test]
+    fn bicubic_derivatives_match_de_casteljau() {
+        let patch = BezierPatch::from_fn(3, 3, |i, j| {
+            DVec3::new(
+                j as f64 + 0.1 * i as f64,
+                (i * j) as f64 * 0.3,
+                (i + 2 * j) as f64 - 1.5,
+            )
+        });
+        for (u, v) in [(0.0, 0.0), (1.0, 1.0), (0.3, 0.8), (-0.2, 1.1), (0.5, 0.25)] {
+            let a = patch.eval_derivatives(u, v);
+            let b = patch.eval_derivatives_de_casteljau(u, v);
+            assert!((a.point - b.point).length() < 1e-13);
+            assert!((a.du - b.du).length() < 1e-12 && (a.dv - b.dv).length() < 1e-12);
+        }
     }
 
     #[test]
@@ -814,9 +883,15 @@ mod tests {
             let b = eval_bound(&p);
             prop_assert!((p.eval(u, v) - p.eval_vu(u, v)).length() <= 2.0 * b);
             prop_assert!((p.eval(u, v) - by_definition(&p, u, v)).length() <= 2.0 * b + 1e-14);
-            let d = p.eval_derivatives(u, v);
+            let d = p.eval_derivatives_de_casteljau(u, v);
             let d2 = p.eval_second_derivatives(u, v);
             prop_assert_eq!((d.point, d.du, d.dv), (d2.point, d2.du, d2.dv));
+            // The bicubic fast path agrees within both evaluations' bounds.
+            let fast = p.eval_derivatives(u, v);
+            let (e_du, e_dv) = p.first_derivative_error();
+            prop_assert!((fast.point - d.point).length() <= 2.0 * b + 1e-14);
+            prop_assert!((fast.du - d.du).length() <= 2.0 * e_du + 1e-14);
+            prop_assert!((fast.dv - d.dv).length() <= 2.0 * e_dv + 1e-14);
         }
 
         #[test]

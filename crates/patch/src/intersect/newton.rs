@@ -188,7 +188,7 @@ pub struct NewtonTolerance {
     /// could never converge far from the origin).
     pub residual: f64,
     /// Per-axis bound on the rounding error of evaluating S(u, v), by de Casteljau or by the
-    /// bicubic Bernstein sum of [`eval_for_newton`]: γ_k · max |Pᵢⱼ| per axis with
+    /// bicubic Bernstein sum of [`BezierPatch::eval_derivatives`]: γ_k · max |Pᵢⱼ| per axis with
     /// k = 3(m + n) + 1 + (m + 1)(n + 1), which covers both (de Casteljau: m + n levels of
     /// one lerp, three operations, of values bounded by the largest control point; the sum:
     /// ≤ 9 operations per basis product and (m + 1)(n + 1) − 1 additions).
@@ -425,57 +425,13 @@ struct Residual {
 impl Residual {
     #[inline]
     fn at(patch: &BezierPatch, frame: &RayFrame, u: f64, v: f64) -> Option<Self> {
-        let d = eval_for_newton(patch, u, v);
+        let d = patch.eval_derivatives(u, v);
         let w = d.point - frame.origin;
         let f1 = frame.n1.dot(w);
         let f2 = frame.n2.dot(w);
         let norm = (f1 * f1 + f2 * f2).sqrt();
         norm.is_finite().then_some(Self { d, f1, f2, norm })
     }
-}
-
-/// S, ∂S/∂u, ∂S/∂v: for bicubic patches (the tea set, and the renderer's common case) by
-/// the explicit cubic Bernstein basis on the stack, several times faster than the general
-/// de Casteljau of [`BezierPatch::eval_derivatives`], which handles every other degree.
-#[inline]
-pub fn eval_for_newton(patch: &BezierPatch, u: f64, v: f64) -> PatchPoint {
-    if patch.degree_u() != 3 || patch.degree_v() != 3 {
-        return patch.eval_derivatives(u, v);
-    }
-    let (bu, du) = cubic_basis(u);
-    let (bv, dv) = cubic_basis(v);
-    let p = patch.points();
-    let (mut point, mut s_u, mut s_v) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
-    for i in 0..4 {
-        let line = &p[4 * i..4 * i + 4];
-        let value = bu[0] * line[0] + bu[1] * line[1] + bu[2] * line[2] + bu[3] * line[3];
-        let slope = du[0] * line[0] + du[1] * line[1] + du[2] * line[2] + du[3] * line[3];
-        point += bv[i] * value;
-        s_v += dv[i] * value;
-        s_u += bv[i] * slope;
-    }
-    PatchPoint {
-        point,
-        du: s_u,
-        dv: s_v,
-    }
-}
-
-/// The cubic Bernstein polynomials Bᵢ³(t) and their derivatives
-/// dBᵢ³/dt = 3(Bᵢ₋₁² − Bᵢ²).
-#[inline]
-fn cubic_basis(t: f64) -> ([f64; 4], [f64; 4]) {
-    let s = 1.0 - t;
-    let (s2, t2) = (s * s, t * t);
-    (
-        [s2 * s, 3.0 * s2 * t, 3.0 * s * t2, t2 * t],
-        [
-            -3.0 * s2,
-            3.0 * s * (s - 2.0 * t),
-            3.0 * t * (2.0 * s - t),
-            3.0 * t2,
-        ],
-    )
 }
 
 fn accept(
@@ -531,11 +487,11 @@ fn solve_2x2(a: f64, b: f64, c: f64, e: f64, p: f64, q: f64) -> Option<(f64, f64
     Some(((m11 * g0 - m01 * g1) / det_m, (m00 * g1 - m01 * g0) / det_m))
 }
 
-/// The unit normal at a root: ∂S/∂u × ∂S/∂v by [`eval_for_newton`] where it is well above
+/// The unit normal at a root: ∂S/∂u × ∂S/∂v by [`BezierPatch::eval_derivatives`] where it is well above
 /// rounding (the threshold of [`BezierPatch::normal`]: 64ε·diagonal²), else
 /// [`BezierPatch::normal`], which takes the limit from the interior (poles).
 fn normal_at_root(patch: &BezierPatch, tolerance: &NewtonTolerance, root: &NewtonRoot) -> DVec3 {
-    let d = eval_for_newton(patch, root.u, root.v);
+    let d = patch.eval_derivatives(root.u, root.v);
     let n = d.du.cross(d.dv);
     let len = n.length();
     let tiny = 64.0 * f64::EPSILON * tolerance.diagonal * tolerance.diagonal;
@@ -696,23 +652,6 @@ mod tests {
             // u runs counter-clockwise around the axis and v outwards, so
             // ∂S/∂u × ∂S/∂v points down the axis.
             assert!(hit.normal.z < -0.999, "normal {:?}", hit.normal);
-        }
-    }
-
-    #[test]
-    fn bicubic_fast_path_matches_de_casteljau() {
-        let patch = BezierPatch::from_fn(3, 3, |i, j| {
-            DVec3::new(
-                j as f64 + 0.1 * i as f64,
-                (i * j) as f64 * 0.3,
-                (i + 2 * j) as f64 - 1.5,
-            )
-        });
-        for (u, v) in [(0.0, 0.0), (1.0, 1.0), (0.3, 0.8), (-0.2, 1.1), (0.5, 0.25)] {
-            let a = eval_for_newton(&patch, u, v);
-            let b = patch.eval_derivatives(u, v);
-            assert!((a.point - b.point).length() < 1e-13);
-            assert!((a.du - b.du).length() < 1e-12 && (a.dv - b.dv).length() < 1e-12);
         }
     }
 

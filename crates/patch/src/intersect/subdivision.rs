@@ -89,8 +89,8 @@ pub struct SubdivisionIntersector {
     /// and sin of the half-angle. A ray meets the surface twice nearby only across a fold,
     /// where the normal turns through the plane perpendicular to the ray; so a twin of a
     /// root is searched for only when the cone reaches that plane, |axis·d̂| ≤ sin(angle).
-    /// The cone is estimated from normals sampled on a 4×4 grid, its half-angle enlarged by
-    /// half plus [`CONE_MARGIN`]; a half-angle beyond 90° is stored as sin = 2 (always).
+    /// The cone is estimated from normals sampled on a 5×5 grid over the region, its
+    /// half-angle enlarged by half plus [`CONE_MARGIN`]; a half-angle beyond 90° is stored as sin = 2 (always).
     normal_cones: Vec<[f32; 4]>,
 }
 
@@ -220,21 +220,30 @@ impl SubdivisionIntersector {
                 f32_up(net.flatness() + 4.0 * pad + crate::gamma(8) * magnitude + corner_rounding)
             })
             .collect();
+        // Normals on a grid of half-leaf spacing from half a leaf before the patch to half a
+        // leaf beyond it (clamped to the patch), shared by the leaves whose regions overlap.
         let h = 1.0 / side as f64;
+        let samples = 2 * side + 3;
+        let at = |k: usize| ((k as f64 * 0.5 - 0.5) * h).clamp(0.0, 1.0);
+        let grid: Vec<DVec3> = (0..samples * samples)
+            .map(|k| patch.normal(at(k % samples), at(k / samples)))
+            .collect();
         let mut normal_cones = Vec::with_capacity(side * side);
         for iv in 0..side {
             for iu in 0..side {
-                let mut normals = [DVec3::ZERO; 16];
+                // The leaf ± half a leaf: 5 × 5 samples.
+                let mut normals = [DVec3::ZERO; 25];
                 for (k, n) in normals.iter_mut().enumerate() {
-                    let u = ((iu as f64 - 0.5 + 2.0 * (k % 4) as f64 / 3.0) * h).clamp(0.0, 1.0);
-                    let v = ((iv as f64 - 0.5 + 2.0 * (k / 4) as f64 / 3.0) * h).clamp(0.0, 1.0);
-                    *n = patch.normal(u, v);
+                    *n = grid[(2 * iv + k / 5) * samples + 2 * iu + k % 5];
                 }
                 let axis = normals.iter().sum::<DVec3>().normalize_or_zero();
+                // The widest angle from the axis, from the smallest cosine (one acos).
                 let spread = normals
                     .iter()
-                    .map(|n| n.dot(axis).clamp(-1.0, 1.0).acos())
-                    .fold(0.0f64, f64::max);
+                    .map(|n| n.dot(axis))
+                    .fold(1.0f64, f64::min)
+                    .clamp(-1.0, 1.0)
+                    .acos();
                 let angle = 1.5 * spread + CONE_MARGIN;
                 let sin = if axis == DVec3::ZERO || angle >= std::f64::consts::FRAC_PI_2 {
                     2.0

@@ -157,7 +157,7 @@ impl TessellatedIntersector {
     /// [`BezierPatch::normal`] is used. (That one costs ~1 µs, several per hit ray: the
     /// largest part of a hit's cost at small n.)
     fn normal(&self, u: f64, v: f64) -> DVec3 {
-        let d = crate::intersect::newton::eval_for_newton(&self.patch, u, v);
+        let d = self.patch.eval_derivatives(u, v);
         let n = d.du.cross(d.dv);
         let len = n.length();
         if len > self.normal_floor && len.is_finite() {
