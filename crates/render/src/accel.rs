@@ -23,6 +23,7 @@ use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
 use obvhs::ray::{Ray as BvhRay, RayHit};
 use patchtrace_patch::intersect::newton::RayFrame;
+use patchtrace_patch::intersect::subdivision::{MAX_DEPTH, MIN_DEPTH};
 use patchtrace_patch::{
     Aabb, ClippingIntersector, Mesh, PatchHit, PatchIntersector, Ray, SubdivisionIntersector,
     TriangleHit, WatertightRay, Work, tessellate_uniform,
@@ -154,20 +155,57 @@ struct TriangleSet {
     flip: Vec<bool>,
 }
 
-/// Subdivision patches whose cached leaves (sub-patches) are the BVH's primitives, so that
-/// one BVH over the whole scene replaces the per-patch quadtrees: a ray descends the SAH
-/// tree straight to the few leaves it meets instead of testing every patch box it crosses
-/// and then each patch's tree.
+/// Subdivision patches whose cached sub-patches are the BVH's primitives, so that one BVH
+/// over the whole scene replaces the top of the per-patch quadtrees: a ray descends the SAH
+/// tree straight to the few sub-patches it meets instead of testing every patch box it
+/// crosses and then each patch's tree from the root.
 #[derive(Debug)]
-struct LeafSet {
+struct SubPatchSet {
     patches: PatchSet<SubdivisionIntersector>,
-    /// Per BVH slot: (index into `patches`, leaf index within that patch).
-    leaves: Vec<(u32, u32)>,
+    /// The quadtree level of the primitives (see [`sub_patch_level`]).
+    level: u32,
+    /// Per BVH slot: (index into `patches`, sub-patch index at `level`).
+    sub_patches: Vec<(u32, u32)>,
+}
+
+/// The number of subdivision leaves a scene may cache (~40 B each, plus the inner nodes).
+///
+/// Depth 4 (256 leaves per patch) is the fastest per ray, but costs 11 KiB and ~0.3 ms of
+/// preparation per bicubic patch: 117 MiB and 3 s for the 10 656 patches of
+/// `patchtrace bench --scaling`, against 30 MiB and under a second at depth 3.
+const LEAF_BUDGET: usize = 1 << 20;
+
+/// The deepest subdivision tree (at most [`MAX_DEPTH`]) whose leaves, over `patches`
+/// patches, fit in [`LEAF_BUDGET`].
+fn subdivision_depth(patches: usize) -> u32 {
+    let mut depth = MIN_DEPTH;
+    while depth < MAX_DEPTH && patches.saturating_mul(1 << (2 * (depth + 1))) <= LEAF_BUDGET {
+        depth += 1;
+    }
+    depth
+}
+
+/// The number of BVH primitives [`sub_patch_level`] aims at: at most 4× fewer or equal.
+///
+/// Measured on `scenes/bench-teapot.toml` (32 patches, `patchtrace bench`): the BVH over
+/// the leaves (level 4, 8 192 primitives) traces fastest; on the 10 656-patch tea-set grid
+/// of `patchtrace bench --scaling`, 2.7 M leaves would take seconds to build, while level 1
+/// (42 624 primitives) builds in a fraction of a second.
+const SUB_PATCH_TARGET: usize = 1 << 16;
+
+/// The deepest quadtree level whose sub-patches, over all `patches`, number at most
+/// [`SUB_PATCH_TARGET`] (patches shallower than it contribute their leaves).
+fn sub_patch_level(patches: usize) -> u32 {
+    let mut level = 0;
+    while level < MAX_DEPTH && patches.saturating_mul(1 << (2 * (level + 1))) <= SUB_PATCH_TARGET {
+        level += 1;
+    }
+    level
 }
 
 #[derive(Debug)]
 enum Primitives {
-    Subdivision(LeafSet),
+    Subdivision(SubPatchSet),
     Clipping(PatchSet<ClippingIntersector>),
     Triangles(TriangleSet),
 }
@@ -245,10 +283,11 @@ impl Accel {
         let pad = 16.0 * f32::EPSILON * scene_reach as f32;
         match options.method {
             Method::Subdivision => {
+                let max_depth = subdivision_depth(patches.len());
                 let set = Self::patch_set(&patches, |p| {
-                    SubdivisionIntersector::new(p, options.tolerance)
+                    SubdivisionIntersector::with_max_depth(p, options.tolerance, max_depth)
                 });
-                Self::build_leaves(set, pad)
+                Self::build_sub_patches(set, pad)
             }
             Method::Clipping => {
                 let set =
@@ -302,30 +341,35 @@ impl Accel {
         }
     }
 
-    fn build_leaves(patches: PatchSet<SubdivisionIntersector>, pad: f32) -> Accel {
-        let mut leaves = Vec::new();
+    fn build_sub_patches(patches: PatchSet<SubdivisionIntersector>, pad: f32) -> Accel {
+        let level = sub_patch_level(patches.intersectors.len());
+        let mut sub_patches = Vec::new();
         let mut boxes = Vec::new();
         for (p, intersector) in patches.intersectors.iter().enumerate() {
-            for leaf in 0..intersector.leaf_count() {
-                leaves.push((p as u32, leaf));
-                boxes.push(to_bvh_aabb(intersector.leaf_bounds(leaf), pad));
+            for k in 0..intersector.sub_patch_count(level) {
+                sub_patches.push((p as u32, k));
+                boxes.push(to_bvh_aabb(intersector.sub_patch_bounds(level, k), pad));
             }
         }
         let bvh = build_bvh(&boxes);
-        let leaves = reorder(&leaves, &bvh.primitive_indices);
+        let sub_patches = reorder(&sub_patches, &bvh.primitive_indices);
         let geometry_bytes = patches
             .intersectors
             .iter()
             .map(|i| i.bytes())
             .sum::<usize>();
         let bvh_bytes = bvh_bytes(&bvh)
-            + leaves.len() * std::mem::size_of::<(u32, u32)>()
+            + sub_patches.len() * std::mem::size_of::<(u32, u32)>()
             + patches.ids.len() * std::mem::size_of::<PrimitiveId>()
             + patches.flip.len();
         Accel {
             bvh,
-            primitive_count: leaves.len(),
-            primitives: Primitives::Subdivision(LeafSet { patches, leaves }),
+            primitive_count: sub_patches.len(),
+            primitives: Primitives::Subdivision(SubPatchSet {
+                patches,
+                level,
+                sub_patches,
+            }),
             method: Method::Subdivision,
             geometry_bytes,
             bvh_bytes,
@@ -432,7 +476,7 @@ impl Accel {
         let mut hit = RayHit::none();
         match &self.primitives {
             Primitives::Subdivision(set) => {
-                Self::intersect_leaves(&self.bvh, set, ray, bvh_ray, &mut hit, work)
+                Self::intersect_sub_patches(&self.bvh, set, ray, bvh_ray, &mut hit, work)
             }
             Primitives::Clipping(set) => {
                 Self::intersect_patches(&self.bvh, set, ray, bvh_ray, &mut hit, work)
@@ -517,9 +561,9 @@ impl Accel {
         Some(Self::surface_hit(set, slot, h))
     }
 
-    fn intersect_leaves(
+    fn intersect_sub_patches(
         bvh: &Bvh2,
-        set: &LeafSet,
+        set: &SubPatchSet,
         ray: &Ray,
         bvh_ray: BvhRay,
         hit: &mut RayHit,
@@ -529,9 +573,10 @@ impl Accel {
         let mut best = None;
         let mut t_max = ray.t_max;
         bvh.ray_traverse(bvh_ray, hit, |_, slot| {
-            let (patch, leaf) = set.leaves[slot];
+            let (patch, k) = set.sub_patches[slot];
             let intersector = &set.patches.intersectors[patch as usize];
-            match intersector.intersect_leaf(&frame.with_t_max(t_max), leaf, work) {
+            let frame = frame.with_t_max(t_max);
+            match intersector.intersect_sub_patch(&frame, set.level, k, false, work) {
                 Some(root) if root.t >= ray.t_min && root.t <= t_max => {
                     t_max = root.t;
                     best = Some((patch as usize, root));
@@ -577,9 +622,12 @@ impl Accel {
                     return false;
                 };
                 self.bvh.ray_traverse_miss(bvh_ray, |_, slot| {
-                    let (patch, leaf) = set.leaves[slot];
+                    let (patch, k) = set.sub_patches[slot];
                     let intersector = &set.patches.intersectors[patch as usize];
-                    if intersector.intersect_leaf(&frame, leaf, work).is_some() {
+                    if intersector
+                        .intersect_sub_patch(&frame, set.level, k, true, work)
+                        .is_some()
+                    {
                         f32::NEG_INFINITY
                     } else {
                         f32::INFINITY
@@ -637,4 +685,28 @@ fn widen(c: &[Vec3; 3]) -> [DVec3; 3] {
 fn bvh_bytes(bvh: &Bvh2) -> usize {
     bvh.nodes.len() * std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>()
         + bvh.primitive_indices.len() * std::mem::size_of::<u32>()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sub_patch_level_and_depth_follow_the_scene_size() {
+        // The teapot gets leaves under the BVH; the 10 656-patch grid of `bench --scaling`
+        // gets depth-3 trees with level-1 sub-patches.
+        assert_eq!((subdivision_depth(32), sub_patch_level(32)), (4, 4));
+        assert_eq!((subdivision_depth(10_656), sub_patch_level(10_656)), (3, 1));
+        for patches in [1, 7, 74, 1_000, 10_000, 100_000, 1 << 30, usize::MAX] {
+            let (depth, level) = (subdivision_depth(patches), sub_patch_level(patches));
+            assert!((MIN_DEPTH..=MAX_DEPTH).contains(&depth));
+            assert!(level <= MAX_DEPTH);
+            if depth > MIN_DEPTH {
+                assert!(patches << (2 * depth) <= LEAF_BUDGET);
+            }
+            if level > 0 {
+                assert!(patches << (2 * level) <= SUB_PATCH_TARGET);
+            }
+        }
+    }
 }

@@ -158,7 +158,15 @@ impl SubdivisionIntersector {
     /// Prepares `patch` for intersection at the relative `tolerance` (hit points within
     /// `tolerance · diagonal` of the ray; see [`crate::DEFAULT_TOLERANCE`]).
     pub fn new(patch: &BezierPatch, tolerance: f64) -> Self {
-        let depth = depth_for(patch, tolerance);
+        Self::with_max_depth(patch, tolerance, MAX_DEPTH)
+    }
+
+    /// [`Self::new`] with the tree no deeper than `max_depth` (clamped to
+    /// [`MIN_DEPTH`]..=[`MAX_DEPTH`]), for scenes of many patches that cannot afford
+    /// 11 KiB and ~0.3 ms of preparation per bicubic patch at depth 4 (2.8 KiB at depth 3).
+    /// The accuracy is the same at any depth; shallower trees cost more Newton iterations.
+    pub fn with_max_depth(patch: &BezierPatch, tolerance: f64, max_depth: u32) -> Self {
+        let depth = depth_for(patch, tolerance, max_depth.clamp(MIN_DEPTH, MAX_DEPTH));
         let magnitude = patch
             .points()
             .iter()
@@ -439,48 +447,56 @@ impl SubdivisionIntersector {
             .or(Some(root))
     }
 
-    /// The number of leaves, 4^depth: the primitives this patch contributes to an outer BVH
-    /// (see [`Self::intersect_leaf`]).
-    pub fn leaf_count(&self) -> u32 {
-        1 << (2 * self.depth)
+    /// The number of sub-patches at quadtree level `level` (clamped to the depth): 4^level.
+    /// They are the primitives this patch contributes to an outer BVH, such as the
+    /// renderer's (see [`Self::intersect_sub_patch`]).
+    pub fn sub_patch_count(&self, level: u32) -> u32 {
+        1 << (2 * level.min(self.depth))
     }
 
-    /// A box containing leaf `leaf` (row-major over the 2^depth × 2^depth leaf grid, v
-    /// index first): the box of its four corners grown by the leaf's radius, since the leaf
-    /// lies within that radius of the bilinear patch of its corners, which lies in their
-    /// convex hull.
-    pub fn leaf_bounds(&self, leaf: u32) -> Aabb {
-        let side = 1usize << self.depth;
-        let (iu, iv) = (leaf as usize % side, leaf as usize / side);
+    /// A box containing sub-patch `index` of level `level` (clamped to the depth; row-major
+    /// over the 2^level × 2^level grid, v index first). Inner levels have the cached box of
+    /// the control net; a leaf has the box of its four corners grown by its radius, since the
+    /// leaf lies within that radius of the bilinear patch of its corners, which lies in
+    /// their convex hull.
+    pub fn sub_patch_bounds(&self, level: u32, index: u32) -> Aabb {
+        let level = level.min(self.depth);
+        let side = 1usize << level;
+        let (iu, iv) = (index as usize % side, index as usize / side);
+        if level < self.depth {
+            let b = self.node_box(level, iu as u32, iv as u32);
+            let widen = |c: [f32; 3]| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64);
+            return Aabb::new(widen(b.min), widen(b.max));
+        }
         let k = iv * (side + 1) + iu;
         let corners = [k, k + 1, k + side + 1, k + side + 2].map(|c| {
             let [x, y, z] = self.corners[c];
             DVec3::new(x as f64, y as f64, z as f64)
         });
-        Aabb::from_points(&corners).padded(self.leaf_radius[leaf as usize] as f64)
+        Aabb::from_points(&corners).padded(self.leaf_radius[index as usize] as f64)
     }
 
-    /// The root of the ray (in `frame`) on leaf `leaf`, for callers that put the leaves
-    /// under their own BVH instead of this patch's quadtree: the leaf test and Newton finish
-    /// of the quadtree traversal, with the same accuracy (Newton converges on the patch
-    /// itself, to the tolerance) and the same guarantee that a ray meeting the leaf finds a
-    /// root there or in a neighbouring leaf. Turn the closest root into a hit with
-    /// [`Self::hit_from_root`].
+    /// The closest root of the ray (in `frame`) on sub-patch `index` of level `level`
+    /// (clamped to the depth), or with `any_hit` any root, for callers that put sub-patches
+    /// under their own BVH: this patch's traversal from that node down, with the same
+    /// accuracy (Newton converges on the patch itself, to the tolerance) and the same
+    /// guarantee that a ray meeting a leaf finds a root there or in a neighbouring leaf.
+    /// Turn the closest root into a hit with [`Self::hit_from_root`].
     #[inline]
-    pub fn intersect_leaf(
+    pub fn intersect_sub_patch(
         &self,
         frame: &RayFrame,
-        leaf: u32,
+        level: u32,
+        index: u32,
+        any_hit: bool,
         work: &mut Work,
     ) -> Option<newton::NewtonRoot> {
-        let side = 1u32 << self.depth;
-        let (iu, iv) = (leaf % side, leaf / side);
-        work.nodes_visited += 1;
-        let (_, s, t) = self.leaf_start(frame, iu, iv)?;
-        self.leaf_root(frame, iu, iv, (s, t), work)
+        let level = level.min(self.depth);
+        let side = 1u32 << level;
+        self.traverse_from(frame, (level, index % side, index / side), any_hit, work)
     }
 
-    /// The hit record of a root found by [`Self::intersect_leaf`].
+    /// The hit record of a root found by [`Self::intersect_sub_patch`].
     pub fn hit_from_root(&self, root: &newton::NewtonRoot) -> PatchHit {
         newton::hit_from_root(&self.patch, &self.tolerance, root)
     }
@@ -499,14 +515,35 @@ impl SubdivisionIntersector {
 
     /// The traversal shared by `intersect` and `intersect_p`.
     fn traverse(&self, frame: &RayFrame, any_hit: bool, work: &mut Work) -> Option<PatchHit> {
+        self.traverse_from(frame, (0, 0, 0), any_hit, work)
+            .map(|root| self.hit_from_root(&root))
+    }
+
+    /// The closest (or with `any_hit`, any) root on the subtree of node (level, iu, iv).
+    fn traverse_from(
+        &self,
+        frame: &RayFrame,
+        (level, iu, iv): (u32, u32, u32),
+        any_hit: bool,
+        work: &mut Work,
+    ) -> Option<newton::NewtonRoot> {
         let frame = *frame;
         work.nodes_visited += 1;
-        let t_near = slab(&self.boxes[0], &frame, frame.t_min, frame.t_max)?;
+        if level == self.depth {
+            let (_, s, t) = self.leaf_start(&frame, iu, iv)?;
+            return self.leaf_root(&frame, iu, iv, (s, t), work);
+        }
+        let t_near = slab(
+            self.node_box(level, iu, iv),
+            &frame,
+            frame.t_min,
+            frame.t_max,
+        )?;
         let mut stack = [Pending::default(); STACK_SIZE];
         stack[0] = Pending {
-            level: 0,
-            iu: 0,
-            iv: 0,
+            level,
+            iu,
+            iv,
             t_near,
             start: (0.5, 0.5),
         };
@@ -571,12 +608,12 @@ impl SubdivisionIntersector {
                 len += 1;
             }
         }
-        closest.map(|root| self.hit_from_root(&root))
+        closest
     }
 }
 
 /// The depth at which the leaves are flat to `max(tolerance, LEAF_FLATNESS) · diagonal`,
-/// clamped to [`MIN_DEPTH`, `MAX_DEPTH`].
+/// clamped to [`MIN_DEPTH`, `max_depth`].
 ///
 /// Flatness bound (Filip, Magedson, Markot, "Surface algorithms using bounds on
 /// derivatives", CAGD 1986): a patch deviates from the bilinear interpolant of its corners
@@ -584,7 +621,7 @@ impl SubdivisionIntersector {
 /// derivatives; for a Bézier patch M_uu ≤ m(m−1)·max‖Δ²_u P‖, M_uv ≤ mn·max‖Δ_uΔ_v P‖,
 /// M_vv ≤ n(n−1)·max‖Δ²_v P‖ (differences of the control net). Halving both parameters
 /// divides the bound by 4.
-fn depth_for(patch: &BezierPatch, tolerance: f64) -> u32 {
+fn depth_for(patch: &BezierPatch, tolerance: f64, max_depth: u32) -> u32 {
     let (m, n) = (patch.degree_u(), patch.degree_v());
     let p = |i: usize, j: usize| patch.point(i, j);
     let mut d_uu = 0.0f64;
@@ -613,7 +650,7 @@ fn depth_for(patch: &BezierPatch, tolerance: f64) -> u32 {
     };
     let target = tolerance.max(LEAF_FLATNESS) * patch.bounds().diagonal();
     let mut depth = 0;
-    while depth < MAX_DEPTH && (depth < MIN_DEPTH || flatness > target) {
+    while depth < max_depth && (depth < MIN_DEPTH || flatness > target) {
         flatness /= 4.0;
         depth += 1;
     }
@@ -751,6 +788,78 @@ mod tests {
             let on_patch = patch.eval(hit.u, hit.v);
             proptest::prop_assert!((on_patch - hit.point).length() < 1e-6);
             proptest::prop_assert!(s.intersect_p(&ray, &mut work));
+        }
+    }
+
+    /// The closest root over the sub-patches of `level`, each traversed on its own, as an
+    /// outer BVH would.
+    fn closest_over_sub_patches(
+        s: &SubdivisionIntersector,
+        frame: &RayFrame,
+        level: u32,
+        work: &mut Work,
+    ) -> Option<newton::NewtonRoot> {
+        let mut best: Option<newton::NewtonRoot> = None;
+        for k in 0..s.sub_patch_count(level) {
+            let f = frame.with_t_max(best.map_or(frame.t_max, |b| b.t));
+            if let Some(root) = s.intersect_sub_patch(&f, level, k, false, work) {
+                best = Some(root);
+            }
+        }
+        best
+    }
+
+    /// Every level of sub-patches is a valid cut of the tree (the renderer picks one by scene
+    /// size): on the teapot's patches, random rays find the same root over the sub-patches of
+    /// each level as through the whole quadtree, to the tolerance, and inside the closed
+    /// blob no ray misses at any level.
+    #[test]
+    fn sub_patches_at_every_level_agree_with_the_quadtree() {
+        let teapot = crate::test_util::load_asset("teapot");
+        let bounds = crate::test_util::model_bounds(&teapot);
+        let rays = crate::test_util::random_rays(&bounds, 400, 7);
+        let mut work = Work::default();
+        let mut hits = 0;
+        for patch in &teapot {
+            let s = SubdivisionIntersector::new(patch, DEFAULT_TOLERANCE);
+            for ray in &rays {
+                let frame = RayFrame::new(ray).unwrap();
+                let whole = s.traverse_from(&frame, (0, 0, 0), false, &mut work);
+                for level in 0..=s.depth() + 1 {
+                    let cut = closest_over_sub_patches(&s, &frame, level, &mut work);
+                    match (whole, cut) {
+                        (None, None) => {}
+                        (Some(a), Some(b)) => {
+                            assert!((a.t - b.t).abs() <= 1e-9 * (1.0 + a.t), "level {level}");
+                            hits += 1;
+                        }
+                        _ => panic!("level {level}: {whole:?} vs {cut:?} for {ray:?}"),
+                    }
+                    let any = (0..s.sub_patch_count(level)).any(|k| {
+                        s.intersect_sub_patch(&frame, level, k, true, &mut work)
+                            .is_some()
+                    });
+                    assert_eq!(any, whole.is_some(), "level {level}");
+                }
+            }
+        }
+        assert!(hits > 1000, "only {hits} hits: the rays miss the teapot");
+
+        let blob = crate::test_util::blob();
+        let inside: Vec<_> = blob
+            .iter()
+            .map(|p| SubdivisionIntersector::new(p, DEFAULT_TOLERANCE))
+            .collect();
+        let mut rng = crate::test_util::Rng::new(11);
+        for _ in 0..500 {
+            let ray = Ray::new(DVec3::ZERO, rng.unit_vector());
+            let frame = RayFrame::new(&ray).unwrap();
+            for level in 0..=MAX_DEPTH {
+                let hit = inside
+                    .iter()
+                    .any(|s| closest_over_sub_patches(s, &frame, level, &mut work).is_some());
+                assert!(hit, "level {level}: {ray:?} escapes the blob");
+            }
         }
     }
 
