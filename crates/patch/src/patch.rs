@@ -405,6 +405,35 @@ impl BezierPatch {
         [a, b, c, d]
     }
 
+    /// One level of uniform subdivision: the `side × side` grid of patches `grid` (row-major,
+    /// row = v index, column = u index) with every patch halved in u and v, as the
+    /// `2·side × 2·side` grid in the same layout. Neighbouring pieces share their common edge
+    /// bit for bit (both halves come from one de Casteljau split), so a model cut this way
+    /// stays as watertight as it was. Panics if `grid.len() != side²`.
+    pub fn halve_grid(grid: &[BezierPatch], side: usize) -> Vec<BezierPatch> {
+        assert_eq!(
+            grid.len(),
+            side * side,
+            "halve_grid: not a side × side grid"
+        );
+        let mut quarters: Vec<[Option<BezierPatch>; 4]> = grid
+            .iter()
+            .map(|net| {
+                let (left, right) = net.split_u(0.5);
+                let (lb, lt) = left.split_v(0.5);
+                let (rb, rt) = right.split_v(0.5);
+                [Some(lb), Some(rb), Some(lt), Some(rt)]
+            })
+            .collect();
+        let row = 2 * side;
+        (0..row * row)
+            .filter_map(|k| {
+                let (iu, iv) = (k % row, k / row);
+                quarters[(iv / 2) * side + iu / 2][(iv % 2) * 2 + iu % 2].take()
+            })
+            .collect()
+    }
+
     /// The piece over [u0, u1] × [v0, v1], reparameterised to [0, 1]²: line by line
     /// [`crate::subsegment_curve`] in u, then column by column in v (blossoming, no division).
     ///
@@ -629,6 +658,40 @@ mod tests {
     /// loses everything below ~1e-8).
     fn angle(a: DVec3, b: DVec3) -> f64 {
         a.cross(b).length().atan2(a.dot(b))
+    }
+
+    #[test]
+    fn halved_grids_cover_the_patch_with_shared_edges() {
+        let p = BezierPatch::from_fn(3, 2, |i, j| {
+            DVec3::new(j as f64, i as f64 + 0.3 * j as f64, ((i * j) as f64).sin())
+        });
+        let mut grid = vec![p.clone()];
+        for level in 0..3 {
+            grid = BezierPatch::halve_grid(&grid, 1 << level);
+        }
+        let side = 8;
+        assert_eq!(grid.len(), side * side);
+        let h = 1.0 / side as f64;
+        for (k, piece) in grid.iter().enumerate() {
+            let (iu, iv) = (k % side, k / side);
+            for (s, t) in [(0.0, 0.0), (0.5, 0.25), (1.0, 1.0)] {
+                let parent = p.eval((iu as f64 + s) * h, (iv as f64 + t) * h);
+                assert!((piece.eval(s, t) - parent).length() < 1e-13, "piece {k}");
+            }
+            // The right neighbour's first column is this piece's last, bit for bit.
+            if iu + 1 < side {
+                let right = &grid[k + 1];
+                for i in 0..=2 {
+                    assert_eq!(piece.point(i, 3), right.point(i, 0));
+                }
+            }
+            if iv + 1 < side {
+                let above = &grid[k + side];
+                for j in 0..=3 {
+                    assert_eq!(piece.point(2, j), above.point(0, j));
+                }
+            }
+        }
     }
 
     #[test]

@@ -128,13 +128,45 @@ impl FrameIntersector for ClippingIntersector {
     }
 }
 
-/// Patches prepared by one exact method.
+/// Patches, or pieces of patches, prepared by one exact method.
 #[derive(Debug)]
 struct PatchSet<I> {
     intersectors: Vec<I>,
     ids: Vec<PrimitiveId>,
     flip: Vec<bool>,
+    /// The part of its patch each intersector covers.
+    domains: Vec<Domain>,
 }
+
+/// The square [u0, u0 + size] × [v0, v0 + size] of a patch's parameters that a piece covers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Domain {
+    u0: f64,
+    v0: f64,
+    size: f64,
+}
+
+impl Domain {
+    const WHOLE: Domain = Domain {
+        u0: 0.0,
+        v0: 0.0,
+        size: 1.0,
+    };
+
+    /// The patch's parameters of the piece's (u, v); exact for the whole patch, and for
+    /// pieces of a 2^k grid up to one rounding (`size` and the corners are dyadic).
+    fn to_patch(self, u: f64, v: f64) -> (f64, f64) {
+        (self.u0 + self.size * u, self.v0 + self.size * v)
+    }
+}
+
+/// How many levels of halving cut patches into the pieces that the clipping method puts
+/// under the BVH (4^level pieces per patch, fewer for large scenes: see [`sub_patch_level`]).
+/// Clipping converges in fewer iterations on a smaller, flatter piece, and the BVH culls
+/// pieces a ray misses at f32 box cost. Callgrind, 256×192 view of
+/// `scenes/bench-teapot.toml`: 18 173 instructions per ray at level 0 (whole patches),
+/// 11 728 at 1, 9 963 at 2 (264 KiB), 9 821 at 3 (1 MiB).
+const CLIPPING_LEVEL: u32 = 2;
 
 /// Triangles from `tessellate_uniform`, stored per triangle (corners, normals, uvs inline)
 /// so that a leaf test touches one cache line of positions.
@@ -290,8 +322,8 @@ impl Accel {
                 Self::build_sub_patches(set, pad)
             }
             Method::Clipping => {
-                let set =
-                    Self::patch_set(&patches, |p| ClippingIntersector::new(p, options.tolerance));
+                let level = CLIPPING_LEVEL.min(sub_patch_level(patches.len()));
+                let set = Self::clipping_pieces(&patches, options.tolerance, level);
                 Self::finish_patches(set, pad, Method::Clipping, Primitives::Clipping)
             }
             Method::Tessellation => Self::build_triangles(objects, options.tess_grid.max(1), pad),
@@ -306,7 +338,61 @@ impl Accel {
             intersectors: patches.par_iter().map(|(p, _, _)| prepare(p)).collect(),
             ids: patches.iter().map(|(_, id, _)| *id).collect(),
             flip: patches.iter().map(|(_, _, f)| *f).collect(),
+            domains: vec![Domain::WHOLE; patches.len()],
         }
+    }
+
+    /// The pieces of every patch after `level` halvings, prepared for clipping. A piece's
+    /// tolerance is scaled so that its absolute accuracy is the whole patch's.
+    fn clipping_pieces(
+        patches: &[(&patchtrace_patch::BezierPatch, PrimitiveId, bool)],
+        tolerance: f64,
+        level: u32,
+    ) -> PatchSet<ClippingIntersector> {
+        let side = 1usize << level;
+        let per_patch: Vec<Vec<(ClippingIntersector, Domain)>> = patches
+            .par_iter()
+            .map(|(p, _, _)| {
+                let mut grid = vec![(*p).clone()];
+                for l in 0..level {
+                    grid = patchtrace_patch::BezierPatch::halve_grid(&grid, 1 << l);
+                }
+                let diagonal = p.bounds().diagonal();
+                let size = 1.0 / side as f64;
+                grid.iter()
+                    .enumerate()
+                    .map(|(k, piece)| {
+                        let scale = diagonal / piece.bounds().diagonal();
+                        let piece_tolerance = if scale.is_finite() {
+                            tolerance * scale
+                        } else {
+                            tolerance
+                        };
+                        let domain = Domain {
+                            u0: (k % side) as f64 * size,
+                            v0: (k / side) as f64 * size,
+                            size,
+                        };
+                        (ClippingIntersector::new(piece, piece_tolerance), domain)
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut set = PatchSet {
+            intersectors: Vec::new(),
+            ids: Vec::new(),
+            flip: Vec::new(),
+            domains: Vec::new(),
+        };
+        for ((_, id, flip), pieces) in patches.iter().zip(per_patch) {
+            for (intersector, domain) in pieces {
+                set.intersectors.push(intersector);
+                set.ids.push(*id);
+                set.flip.push(*flip);
+                set.domains.push(domain);
+            }
+        }
+        set
     }
 
     fn finish_patches<I: PatchIntersector + Clone>(
@@ -326,11 +412,13 @@ impl Accel {
             intersectors: reorder(&set.intersectors, order),
             ids: reorder(&set.ids, order),
             flip: reorder(&set.flip, order),
+            domains: reorder(&set.domains, order),
         };
         let geometry_bytes = set.intersectors.iter().map(|i| i.bytes()).sum::<usize>();
         let primitive_count = set.intersectors.len();
-        let bvh_bytes =
-            bvh_bytes(&bvh) + set.ids.len() * std::mem::size_of::<PrimitiveId>() + set.flip.len();
+        let bvh_bytes = bvh_bytes(&bvh)
+            + set.ids.len() * (std::mem::size_of::<PrimitiveId>() + 1)
+            + set.domains.len() * std::mem::size_of::<Domain>();
         Accel {
             bvh,
             primitives: wrap(set),
@@ -594,13 +682,14 @@ impl Accel {
     fn surface_hit<I>(set: &PatchSet<I>, slot: usize, h: PatchHit) -> SurfaceHit {
         let id = set.ids[slot];
         let normal = if set.flip[slot] { -h.normal } else { h.normal };
+        let (u, v) = set.domains[slot].to_patch(h.u, h.v);
         SurfaceHit {
             t: h.t,
             point: h.point,
             normal,
             shading_normal: normal,
-            u: h.u,
-            v: h.v,
+            u,
+            v,
             // Covers the intersectors' convergence radius (see `newton::hit_from_root`), so
             // secondary rays offset by it do not converge back onto their own surface.
             error: h.error,
@@ -690,6 +779,59 @@ fn bvh_bytes(bvh: &Bvh2) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every build (whole patches, sub-patches, clipping pieces) reports hits in the
+    /// parameters of the model's patch: S(u, v) of that patch is the hit point, and the
+    /// exact methods agree on t.
+    #[test]
+    fn hits_carry_the_patch_parameters_for_every_method() {
+        let patches = patchtrace_patch::test_util::load_asset("teapot");
+        let bounds = patchtrace_patch::test_util::model_bounds(&patches);
+        let object = Object {
+            name: "teapot".into(),
+            patches: patches.clone(),
+            material: 0,
+            flip_normals: false,
+        };
+        let rays = patchtrace_patch::test_util::random_rays(&bounds, 3000, 5);
+        let build = |method| {
+            let options = AccelOptions {
+                method,
+                ..AccelOptions::default()
+            };
+            Accel::build(std::slice::from_ref(&object), &options, 10.0)
+        };
+        let (subdivision, clipping) = (build(Method::Subdivision), build(Method::Clipping));
+        let mut work = Work::default();
+        let mut hits = 0;
+        for ray in &rays {
+            let a = subdivision.intersect(ray, &mut work);
+            let b = clipping.intersect(ray, &mut work);
+            assert_eq!(a.is_some(), b.is_some(), "{ray:?}");
+            for h in a.iter().chain(b.iter()) {
+                let on_patch = patches[h.patch as usize].eval(h.u, h.v);
+                assert!((on_patch - h.point).length() < 1e-7, "{h:?}");
+            }
+            if let (Some(a), Some(b)) = (a, b) {
+                assert!((a.t - b.t).abs() < 1e-7 * a.t, "{a:?} vs {b:?}");
+                hits += 1;
+            }
+        }
+        assert!(hits > 1000, "{hits} hits");
+    }
+
+    #[test]
+    fn piece_domains_map_to_the_patch() {
+        assert_eq!(Domain::WHOLE.to_patch(0.3, 0.7), (0.3, 0.7));
+        let d = Domain {
+            u0: 0.25,
+            v0: 0.5,
+            size: 0.25,
+        };
+        assert_eq!(d.to_patch(0.0, 0.0), (0.25, 0.5));
+        assert_eq!(d.to_patch(1.0, 1.0), (0.5, 0.75));
+        assert_eq!(d.to_patch(0.5, 0.5), (0.375, 0.625));
+    }
 
     #[test]
     fn sub_patch_level_and_depth_follow_the_scene_size() {

@@ -186,21 +186,7 @@ impl SubdivisionIntersector {
                 nets.iter()
                     .map(|net| Box32::enclosing(&net.bounds().padded(pad))),
             );
-            let side = 1usize << level;
-            let mut next = vec![patch.clone(); 4 * side * side];
-            for iv in 0..side {
-                for iu in 0..side {
-                    let (left, right) = nets[iv * side + iu].split_u(0.5);
-                    let (lb, lt) = left.split_v(0.5);
-                    let (rb, rt) = right.split_v(0.5);
-                    let row = 2 * side;
-                    next[2 * iv * row + 2 * iu] = lb;
-                    next[2 * iv * row + 2 * iu + 1] = rb;
-                    next[(2 * iv + 1) * row + 2 * iu] = lt;
-                    next[(2 * iv + 1) * row + 2 * iu + 1] = rt;
-                }
-            }
-            nets = next;
+            nets = BezierPatch::halve_grid(&nets, 1 << level);
         }
         let side = 1usize << depth;
         let (m, n) = (patch.degree_u(), patch.degree_v());
