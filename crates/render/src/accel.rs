@@ -284,9 +284,20 @@ fn round_up_f32(t: f64) -> f32 {
     if f64::from(y) < t { y.next_up() } else { y }
 }
 
+/// obvhs's medium preset without leaf collapse (one primitive per leaf): the preset
+/// collapses up to 8 primitives into a leaf, whose primitives are then all tested without
+/// their own boxes, which pays for triangles but not for our costlier primitives, and not
+/// even for triangles here. Callgrind, 256×192 view of `scenes/bench-teapot.toml`,
+/// instructions per ray at 8 → 1 primitives per leaf: subdivision 4 131 → 3 148, clipping
+/// 9 967 → 6 575, tessellation 2 005 → 1 752; best of 3 renders at 1024×768, 2 threads,
+/// Mrays/s: 2.94 → 3.73, 1.72 → 2.29, 4.56 → 5.73.
 fn build_bvh(boxes: &[obvhs::aabb::Aabb]) -> Bvh2 {
     let mut time = Duration::ZERO;
-    build_bvh2(boxes, BvhBuildParams::medium_build(), &mut time)
+    let params = BvhBuildParams {
+        max_prims_per_leaf: 1,
+        ..BvhBuildParams::medium_build()
+    };
+    build_bvh2(boxes, params, &mut time)
 }
 
 fn reorder<T: Clone>(items: &[T], order: &[u32]) -> Vec<T> {
