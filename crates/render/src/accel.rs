@@ -284,17 +284,18 @@ fn round_up_f32(t: f64) -> f32 {
     if f64::from(y) < t { y.next_up() } else { y }
 }
 
-/// obvhs's medium preset without leaf collapse (one primitive per leaf): the preset
-/// collapses up to 8 primitives into a leaf, whose primitives are then all tested without
-/// their own boxes, which pays for triangles but not for our costlier primitives, and not
-/// even for triangles here. Callgrind, 256×192 view of `scenes/bench-teapot.toml`,
-/// instructions per ray at 8 → 1 primitives per leaf: subdivision 4 131 → 3 148, clipping
-/// 9 967 → 6 575, tessellation 2 005 → 1 752; best of 3 renders at 1024×768, 2 threads,
-/// Mrays/s: 2.94 → 3.73, 1.72 → 2.29, 4.56 → 5.73.
-fn build_bvh(boxes: &[obvhs::aabb::Aabb]) -> Bvh2 {
+/// obvhs's medium preset with at most `max_prims_per_leaf` primitives per leaf. The preset
+/// collapses up to 8 into a leaf, whose primitives are then all tested without their own
+/// boxes: that pays for cheap triangles, not for our costlier primitives, and not even for
+/// triangles here. Callgrind, 256×192 view of `scenes/bench-teapot.toml`, instructions per
+/// ray at 8 / 2 / 1 primitives per leaf: subdivision 4 131 / 3 362 / 3 148, clipping
+/// 9 967 / 7 370 / 6 575, tessellation 2 005 / 1 725 / 1 752. Best of 3 renders at
+/// 1024×768, 2 threads, Mrays/s at 8 → 1: subdivision 2.94 → 3.73, clipping 1.72 → 2.29,
+/// tessellation 4.56 → 5.73.
+fn build_bvh(boxes: &[obvhs::aabb::Aabb], max_prims_per_leaf: u32) -> Bvh2 {
     let mut time = Duration::ZERO;
     let params = BvhBuildParams {
-        max_prims_per_leaf: 1,
+        max_prims_per_leaf,
         ..BvhBuildParams::medium_build()
     };
     build_bvh2(boxes, params, &mut time)
@@ -417,7 +418,7 @@ impl Accel {
             .iter()
             .map(|i| to_bvh_aabb(i.bounds(), pad))
             .collect();
-        let bvh = build_bvh(&boxes);
+        let bvh = build_bvh(&boxes, 1);
         let order = &bvh.primitive_indices;
         let set = PatchSet {
             intersectors: reorder(&set.intersectors, order),
@@ -450,7 +451,10 @@ impl Accel {
                 boxes.push(to_bvh_aabb(intersector.sub_patch_bounds(level, k), pad));
             }
         }
-        let bvh = build_bvh(&boxes);
+        // Two sub-patches per leaf: 7 % more instructions per ray than one, but the BVH of
+        // the teapot's 8 192 leaves takes 556 instead of 864 KiB, so that geometry and BVH
+        // stay under 1 MB.
+        let bvh = build_bvh(&boxes, 2);
         let sub_patches = reorder(&sub_patches, &bvh.primitive_indices);
         let geometry_bytes = patches
             .intersectors
@@ -510,7 +514,7 @@ impl Accel {
             .iter()
             .map(|c| to_bvh_aabb(Aabb::from_points(&widen(c)), pad))
             .collect();
-        let bvh = build_bvh(&boxes);
+        let bvh = build_bvh(&boxes, 2);
         let order = &bvh.primitive_indices;
         let set = TriangleSet {
             corners: reorder(&all.corners, order),
