@@ -125,6 +125,17 @@ impl Drop for TemporaryFile {
     }
 }
 
+/// Writes `bytes` to `path` atomically: under a temporary name in the same directory, then
+/// renamed into place, so that `path` is either untouched or complete (also on Ctrl-C, see
+/// [`exit_removing_temporary_files`]). For reports such as `patchtrace bench --json`.
+pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let (tmp, mut file) = TemporaryFile::create(temporary_path(path))?;
+    file.write_all(bytes)?;
+    file.flush()?;
+    drop(file);
+    tmp.persist(path)
+}
+
 /// Writes `film` to `path` (format by extension) atomically.
 pub fn write_image(film: &Film, path: &Path) -> Result<(), OutputError> {
     let format = Format::from_path(path)?;
@@ -213,6 +224,26 @@ mod tests {
         assert_eq!(Format::from_path(Path::new("b.exr")).unwrap(), Format::Exr);
         assert!(Format::from_path(Path::new("b.jpg")).is_err());
         assert!(Format::from_path(Path::new("b")).is_err());
+    }
+
+    #[test]
+    fn files_are_written_whole_or_not_at_all() {
+        let dir = std::env::temp_dir().join(format!("patchtrace-atomic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("report.json");
+        write_file_atomically(&path, b"{\"a\": 1}\n").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"{\"a\": 1}\n");
+        // A destination that is a directory: the rename fails, nothing is left behind.
+        let taken = dir.join("taken.json");
+        std::fs::create_dir_all(taken.join("inner")).unwrap();
+        assert!(write_file_atomically(&taken, b"x").is_err());
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
