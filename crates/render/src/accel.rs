@@ -22,7 +22,7 @@ use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
 use obvhs::ray::{Ray as BvhRay, RayHit};
-use patchtrace_patch::intersect::newton::RayFrame;
+use patchtrace_patch::intersect::newton::{NewtonRoot, RayFrame};
 use patchtrace_patch::intersect::subdivision::{MAX_DEPTH, MIN_DEPTH};
 use patchtrace_patch::{
     Aabb, ClippingIntersector, Mesh, PatchHit, PatchIntersector, Ray, SubdivisionIntersector,
@@ -104,30 +104,6 @@ struct PrimitiveId {
     patch: u32,
 }
 
-/// An exact intersector tested in a ray frame built once per ray (not once per patch).
-trait FrameIntersector: PatchIntersector {
-    fn hit_in_frame(&self, frame: &RayFrame, work: &mut Work) -> Option<PatchHit>;
-    fn occludes_in_frame(&self, frame: &RayFrame, work: &mut Work) -> bool;
-}
-
-impl FrameIntersector for SubdivisionIntersector {
-    fn hit_in_frame(&self, frame: &RayFrame, work: &mut Work) -> Option<PatchHit> {
-        self.intersect_in_frame(frame, work)
-    }
-    fn occludes_in_frame(&self, frame: &RayFrame, work: &mut Work) -> bool {
-        self.intersect_p_in_frame(frame, work)
-    }
-}
-
-impl FrameIntersector for ClippingIntersector {
-    fn hit_in_frame(&self, frame: &RayFrame, work: &mut Work) -> Option<PatchHit> {
-        self.intersect_in_frame(frame, false, work)
-    }
-    fn occludes_in_frame(&self, frame: &RayFrame, work: &mut Work) -> bool {
-        self.intersect_in_frame(frame, true, work).is_some()
-    }
-}
-
 /// Patches, or pieces of patches, prepared by one exact method.
 #[derive(Debug)]
 struct PatchSet<I> {
@@ -198,6 +174,100 @@ struct SubPatchSet {
     level: u32,
     /// Per BVH slot: (index into `patches`, sub-patch index at `level`).
     sub_patches: Vec<(u32, u32)>,
+}
+
+/// The BVH primitives of an exact method: every slot answers a ray given by its frame
+/// (built once per ray, not once per primitive), and the nearest answer becomes the scene's
+/// hit record, made once per ray.
+trait ExactPrimitives {
+    /// What a slot's test finds, before the hit record is made.
+    type Found: Copy;
+    /// The nearest (or, with `any_hit`, any) intersection of primitive `slot` with t in the
+    /// frame's interval.
+    fn find(
+        &self,
+        slot: usize,
+        frame: &RayFrame,
+        any_hit: bool,
+        work: &mut Work,
+    ) -> Option<Self::Found>;
+    fn t(found: &Self::Found) -> f64;
+    fn surface_hit(&self, found: Self::Found) -> SurfaceHit;
+}
+
+impl ExactPrimitives for SubPatchSet {
+    /// (index into `patches`, root).
+    type Found = (usize, NewtonRoot);
+
+    #[inline]
+    fn find(
+        &self,
+        slot: usize,
+        frame: &RayFrame,
+        any_hit: bool,
+        work: &mut Work,
+    ) -> Option<Self::Found> {
+        let (patch, k) = self.sub_patches[slot];
+        let intersector = &self.patches.intersectors[patch as usize];
+        let root = intersector.intersect_sub_patch(frame, self.level, k, any_hit, work)?;
+        Some((patch as usize, root))
+    }
+
+    fn t(found: &Self::Found) -> f64 {
+        found.1.t
+    }
+
+    fn surface_hit(&self, (patch, root): Self::Found) -> SurfaceHit {
+        let h = self.patches.intersectors[patch].hit_from_root(&root);
+        self.patches.surface_hit(patch, h)
+    }
+}
+
+impl ExactPrimitives for PatchSet<ClippingIntersector> {
+    /// (slot, hit).
+    type Found = (usize, PatchHit);
+
+    #[inline]
+    fn find(
+        &self,
+        slot: usize,
+        frame: &RayFrame,
+        any_hit: bool,
+        work: &mut Work,
+    ) -> Option<Self::Found> {
+        let h = self.intersectors[slot].intersect_in_frame(frame, any_hit, work)?;
+        Some((slot, h))
+    }
+
+    fn t(found: &Self::Found) -> f64 {
+        found.1.t
+    }
+
+    fn surface_hit(&self, (slot, h): Self::Found) -> SurfaceHit {
+        PatchSet::surface_hit(self, slot, h)
+    }
+}
+
+impl<I> PatchSet<I> {
+    /// The scene's hit record of piece `slot`'s hit.
+    fn surface_hit(&self, slot: usize, h: PatchHit) -> SurfaceHit {
+        let id = self.ids[slot];
+        let normal = if self.flip[slot] { -h.normal } else { h.normal };
+        let (u, v) = self.domains[slot].to_patch(h.u, h.v);
+        SurfaceHit {
+            t: h.t,
+            point: h.point,
+            normal,
+            shading_normal: normal,
+            u,
+            v,
+            // Covers the intersectors' convergence radius (see `newton::hit_from_root`), so
+            // secondary rays offset by it do not converge back onto their own surface.
+            error: h.error,
+            object: id.object,
+            patch: id.patch,
+        }
+    }
 }
 
 /// The number of subdivision leaves a scene may cache (~40 B each, plus the inner nodes).
@@ -579,10 +649,10 @@ impl Accel {
         let mut hit = RayHit::none();
         match &self.primitives {
             Primitives::Subdivision(set) => {
-                Self::intersect_sub_patches(&self.bvh, set, ray, bvh_ray, &mut hit, work)
+                Self::intersect_exact(&self.bvh, set, ray, bvh_ray, &mut hit, work)
             }
             Primitives::Clipping(set) => {
-                Self::intersect_patches(&self.bvh, set, ray, bvh_ray, &mut hit, work)
+                Self::intersect_exact(&self.bvh, set, ray, bvh_ray, &mut hit, work)
             }
             Primitives::Triangles(set) => {
                 let wt = WatertightRay::new(ray)?;
@@ -638,35 +708,10 @@ impl Accel {
         }
     }
 
-    fn intersect_patches<I: FrameIntersector>(
+    /// The closest hit on the primitives of an exact method.
+    fn intersect_exact<P: ExactPrimitives>(
         bvh: &Bvh2,
-        set: &PatchSet<I>,
-        ray: &Ray,
-        bvh_ray: BvhRay,
-        hit: &mut RayHit,
-        work: &mut Work,
-    ) -> Option<SurfaceHit> {
-        let frame = RayFrame::new(ray)?;
-        let mut best: Option<(usize, PatchHit)> = None;
-        let mut t_max = ray.t_max;
-        bvh.ray_traverse(bvh_ray, hit, |_, slot| {
-            match set.intersectors[slot].hit_in_frame(&frame.with_t_max(t_max), work) {
-                // The intersector honours [t_min, t_max]; obvhs does not check t_min itself.
-                Some(h) if h.t >= ray.t_min && h.t <= t_max => {
-                    t_max = h.t;
-                    best = Some((slot, h));
-                    round_up_f32(h.t)
-                }
-                _ => f32::INFINITY,
-            }
-        });
-        let (slot, h) = best?;
-        Some(Self::surface_hit(set, slot, h))
-    }
-
-    fn intersect_sub_patches(
-        bvh: &Bvh2,
-        set: &SubPatchSet,
+        set: &P,
         ray: &Ray,
         bvh_ray: BvhRay,
         hit: &mut RayHit,
@@ -676,41 +721,39 @@ impl Accel {
         let mut best = None;
         let mut t_max = ray.t_max;
         bvh.ray_traverse(bvh_ray, hit, |_, slot| {
-            let (patch, k) = set.sub_patches[slot];
-            let intersector = &set.patches.intersectors[patch as usize];
-            let frame = frame.with_t_max(t_max);
-            match intersector.intersect_sub_patch(&frame, set.level, k, false, work) {
-                Some(root) if root.t >= ray.t_min && root.t <= t_max => {
-                    t_max = root.t;
-                    best = Some((patch as usize, root));
-                    round_up_f32(root.t)
+            match set.find(slot, &frame.with_t_max(t_max), false, work) {
+                // The intersectors honour [t_min, t_max]; obvhs does not check t_min itself.
+                Some(found) if P::t(&found) >= ray.t_min && P::t(&found) <= t_max => {
+                    t_max = P::t(&found);
+                    best = Some(found);
+                    round_up_f32(t_max)
                 }
                 _ => f32::INFINITY,
             }
         });
-        let (patch, root) = best?;
-        let h = set.patches.intersectors[patch].hit_from_root(&root);
-        Some(Self::surface_hit(&set.patches, patch, h))
+        best.map(|found| set.surface_hit(found))
     }
 
-    /// The scene's hit record of patch `slot`'s hit.
-    fn surface_hit<I>(set: &PatchSet<I>, slot: usize, h: PatchHit) -> SurfaceHit {
-        let id = set.ids[slot];
-        let normal = if set.flip[slot] { -h.normal } else { h.normal };
-        let (u, v) = set.domains[slot].to_patch(h.u, h.v);
-        SurfaceHit {
-            t: h.t,
-            point: h.point,
-            normal,
-            shading_normal: normal,
-            u,
-            v,
-            // Covers the intersectors' convergence radius (see `newton::hit_from_root`), so
-            // secondary rays offset by it do not converge back onto their own surface.
-            error: h.error,
-            object: id.object,
-            patch: id.patch,
-        }
+    /// Whether `ray` misses every primitive of an exact method (any-hit traversal).
+    fn misses_exact<P: ExactPrimitives>(
+        &self,
+        set: &P,
+        ray: &Ray,
+        bvh_ray: BvhRay,
+        work: &mut Work,
+    ) -> bool {
+        let Some(frame) = RayFrame::new(ray) else {
+            return true;
+        };
+        // ray_traverse_miss stops at the first primitive whose returned t is below the f32
+        // t_max; report a hit as −∞.
+        self.bvh.ray_traverse_miss(bvh_ray, |_, slot| {
+            if set.find(slot, &frame, true, work).is_some() {
+                f32::NEG_INFINITY
+            } else {
+                f32::INFINITY
+            }
+        })
     }
 
     /// Whether anything is hit with t ∈ [ray.t_min, ray.t_max] (shadow rays).
@@ -719,26 +762,10 @@ impl Accel {
             return false;
         };
         // ray_traverse_miss stops at the first primitive whose returned t is below the f32
-        // t_max; report a hit as −∞.
+        // t_max; a hit is reported as −∞.
         let miss = match &self.primitives {
-            Primitives::Subdivision(set) => {
-                let Some(frame) = RayFrame::new(ray) else {
-                    return false;
-                };
-                self.bvh.ray_traverse_miss(bvh_ray, |_, slot| {
-                    let (patch, k) = set.sub_patches[slot];
-                    let intersector = &set.patches.intersectors[patch as usize];
-                    if intersector
-                        .intersect_sub_patch(&frame, set.level, k, true, work)
-                        .is_some()
-                    {
-                        f32::NEG_INFINITY
-                    } else {
-                        f32::INFINITY
-                    }
-                })
-            }
-            Primitives::Clipping(set) => self.patches_miss(set, ray, bvh_ray, work),
+            Primitives::Subdivision(set) => self.misses_exact(set, ray, bvh_ray, work),
+            Primitives::Clipping(set) => self.misses_exact(set, ray, bvh_ray, work),
             Primitives::Triangles(set) => {
                 let Some(wt) = WatertightRay::new(ray) else {
                     return false;
@@ -755,28 +782,6 @@ impl Accel {
             }
         };
         !miss
-    }
-}
-
-impl Accel {
-    /// Whether `ray` misses every patch of `set` (any-hit traversal, one ray frame).
-    fn patches_miss<I: FrameIntersector>(
-        &self,
-        set: &PatchSet<I>,
-        ray: &Ray,
-        bvh_ray: BvhRay,
-        work: &mut Work,
-    ) -> bool {
-        let Some(frame) = RayFrame::new(ray) else {
-            return true;
-        };
-        self.bvh.ray_traverse_miss(bvh_ray, |_, slot| {
-            if set.intersectors[slot].occludes_in_frame(&frame, work) {
-                f32::NEG_INFINITY
-            } else {
-                f32::INFINITY
-            }
-        })
     }
 }
 
