@@ -90,7 +90,8 @@ pub struct SubdivisionIntersector {
     /// where the normal turns through the plane perpendicular to the ray; so a twin of a
     /// root is searched for only when the cone reaches that plane, |axis·d̂| ≤ sin(angle).
     /// The cone is estimated from normals sampled on a 5×5 grid over the region, its
-    /// half-angle enlarged by half plus [`CONE_MARGIN`]; a half-angle beyond 90° is stored as sin = 2 (always).
+    /// half-angle enlarged by half plus [`CONE_MARGIN`]; a half-angle beyond 90° is stored
+    /// as sin = 2 (always).
     normal_cones: Vec<[f32; 4]>,
 }
 
@@ -102,7 +103,17 @@ struct Box32 {
     max: [f32; 3],
 }
 
+/// An f32 point in f64 (exact).
+fn widen(p: [f32; 3]) -> DVec3 {
+    DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+}
+
 impl Box32 {
+    /// The same box in f64 (exact).
+    fn to_aabb(self) -> Aabb {
+        Aabb::new(widen(self.min), widen(self.max))
+    }
+
     fn enclosing(b: &Aabb) -> Self {
         let mut out = Self::default();
         for axis in 0..3 {
@@ -249,11 +260,7 @@ impl SubdivisionIntersector {
         }
         // Hits may lie PARAM_SLACK beyond the patch (on its extension) and carry their
         // residual: pad the root box by both.
-        let root = &boxes[0];
-        let root = Aabb::new(
-            DVec3::new(root.min[0] as f64, root.min[1] as f64, root.min[2] as f64),
-            DVec3::new(root.max[0] as f64, root.max[1] as f64, root.max[2] as f64),
-        );
+        let root = boxes[0].to_aabb();
         let tolerance = NewtonTolerance::new(patch, tolerance);
         let bounds = root.padded(tolerance.residual + newton::PARAM_SLACK * root.diagonal());
         Self {
@@ -305,10 +312,7 @@ impl SubdivisionIntersector {
         let k = iv * row + iu;
         let r = self.leaf_radius[iv * side + iu] as f64 + crate::gamma(8) * frame.origin_magnitude;
         // Corners 0 = (s, t) (0, 0), 1 = (1, 0), 2 = (0, 1), 3 = (1, 1).
-        let p = [k, k + 1, k + row, k + row + 1].map(|c| {
-            let [x, y, z] = self.corners[c];
-            frame.project(DVec3::new(x as f64, y as f64, z as f64))
-        });
+        let p = [k, k + 1, k + row, k + row + 1].map(|c| frame.project(widen(self.corners[c])));
         let t_lo = p.iter().fold(f64::INFINITY, |m, q| m.min(q.z));
         let t_hi = p.iter().fold(f64::NEG_INFINITY, |m, q| m.max(q.z));
         let t_scale = frame.dir.length();
@@ -358,23 +362,25 @@ impl SubdivisionIntersector {
         Some(((t_lo - r / t_scale).max(frame.t_min), s, t))
     }
 
-    /// Newton on the leaf (iu, iv): from the leaf-local `estimate` of [`Self::leaf_start`], then (while
-    /// that fails) from its four quarter points, each confined to the leaf grown by [`LEAF_MARGIN`];
-    /// not from the quarter points when the estimate converged to a root outside the ray's
-    /// interval and the ray crosses the region only once (by the normal cone), which is the
-    /// common case of a secondary ray leaving its own surface (ambient-occlusion rays of the
-    /// default scene: 9.15 → 4.12 evaluations of S per ray). A grazing root
-    /// (where the leaf's normal cone reaches the plane perpendicular to the ray) may have a nearer twin on the other side of the fold
-    /// where the ray touches the surface: deflated Newton ([`newton::refine_twin`]) from
-    /// [`newton::twin_start`] looks for a root strictly before it, and, where that model is
-    /// degenerate or the ray is nearly tangent (|cos θ| < [`MIN_TWIN_COS`]), so does deflated
-    /// Newton from the leaf's centre and quarter points.
+    /// Newton on the leaf (iu, iv): from the leaf-local `estimate` of [`Self::leaf_start`],
+    /// then (while that fails) from its four quarter points, each confined to the leaf grown
+    /// by [`LEAF_MARGIN`]; not from the quarter points when the estimate converged to a root
+    /// outside the ray's interval and the ray crosses the region only once (by the normal
+    /// cone), the common case of a secondary ray leaving its own surface (ambient-occlusion
+    /// rays of the default scene: 9.15 → 4.12 evaluations of S per ray).
+    ///
+    /// A grazing root (where the leaf's normal cone reaches the plane perpendicular to the
+    /// ray) may have a nearer twin on the other side of the fold where the ray touches the
+    /// surface: deflated Newton ([`newton::refine_twin`]) from [`newton::twin_start`] looks
+    /// for a root strictly before it, and, where that model is degenerate or the ray is
+    /// nearly tangent (|cos θ| < [`MIN_TWIN_COS`]), so does deflated Newton from the leaf's
+    /// centre and quarter points. Occlusion queries (`any_hit`) take the first root.
     ///
     /// The model alone finds nearly every twin, and the leaf starts cost ~35 evaluations of
     /// S when they fail, which they nearly always do: on the view of
     /// `scenes/bench-teapot.toml` (1024×768, 213 228 hits, 24 634 twin searches) the
     /// model finds 607 of the 623 twins that all starts find; the rule keeps 617 and a third
-    /// of the evaluations (3.08 → 2.20 per ray). The six it loses have |cos θ| of 0.05–0.34
+    /// of the evaluations (3.08 → 2.02 per ray). The six it loses have |cos θ| of 0.05–0.34
     /// and a relative depth error of 8e-4–2e-2.
     fn leaf_root(
         &self,
@@ -466,15 +472,10 @@ impl SubdivisionIntersector {
         let side = 1usize << level;
         let (iu, iv) = (index as usize % side, index as usize / side);
         if level < self.depth {
-            let b = self.node_box(level, iu as u32, iv as u32);
-            let widen = |c: [f32; 3]| DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64);
-            return Aabb::new(widen(b.min), widen(b.max));
+            return self.node_box(level, iu as u32, iv as u32).to_aabb();
         }
         let k = iv * (side + 1) + iu;
-        let corners = [k, k + 1, k + side + 1, k + side + 2].map(|c| {
-            let [x, y, z] = self.corners[c];
-            DVec3::new(x as f64, y as f64, z as f64)
-        });
+        let corners = [k, k + 1, k + side + 1, k + side + 2].map(|c| widen(self.corners[c]));
         Aabb::from_points(&corners).padded(self.leaf_radius[index as usize] as f64)
     }
 
