@@ -167,7 +167,8 @@ fn orthonormal_basis(n: DVec3) -> (DVec3, DVec3) {
 /// A converged solution of S(u, v) = o + t·d.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NewtonRoot {
-    /// Parameters, clamped to [0, 1] (they converged within [`PARAM_SLACK`] of it).
+    /// Parameters, clamped to [0, 1] (they converged within [`PARAM_SLACK`] of it), except
+    /// for the unaccepted roots of [`refine_anywhere`].
     pub u: f64,
     pub v: f64,
     pub t: f64,
@@ -268,6 +269,21 @@ pub fn refine(
     region: &ParamRegion,
     work: &mut Work,
 ) -> Option<NewtonRoot> {
+    refine_deflated(patch, frame, tolerance, start, region, None, work)?.accepted(frame)
+}
+
+/// [`refine`] without its acceptance: the root the iteration converged to wherever it lies
+/// on the ray's line and on the patch's extension (u, v not clamped), so that a caller can
+/// tell "no root here" from "a root, but outside the patch or the interval";
+/// [`NewtonRoot::accepted`] applies the test `refine` would have.
+pub fn refine_anywhere(
+    patch: &BezierPatch,
+    frame: &RayFrame,
+    tolerance: &NewtonTolerance,
+    start: (f64, f64),
+    region: &ParamRegion,
+    work: &mut Work,
+) -> Option<NewtonRoot> {
     refine_deflated(patch, frame, tolerance, start, region, None, work)
 }
 
@@ -287,7 +303,7 @@ pub fn refine_twin(
     work: &mut Work,
 ) -> Option<NewtonRoot> {
     let q = (known.u, known.v);
-    refine_deflated(patch, frame, tolerance, start, region, Some(q), work)
+    refine_deflated(patch, frame, tolerance, start, region, Some(q), work)?.accepted(frame)
 }
 
 fn refine_deflated(
@@ -318,7 +334,14 @@ fn refine_deflated(
     loop {
         if current.norm <= threshold {
             let n = current.d.du.cross(current.d.dv);
-            return accept(frame, u, v, current.d.point, current.norm, n);
+            return Some(NewtonRoot {
+                u,
+                v,
+                t: frame.t_axis.dot(current.d.point - frame.origin),
+                point: current.d.point,
+                residual: current.norm,
+                cos_incidence: n.dot(frame.t_axis) * frame.dir.length() / n.length(),
+            });
         }
         if work.newton_iterations - first >= MAX_NEWTON_ITERATIONS as u64 {
             work.cap_hits += 1;
@@ -434,30 +457,21 @@ impl Residual {
     }
 }
 
-fn accept(
-    frame: &RayFrame,
-    u: f64,
-    v: f64,
-    point: DVec3,
-    residual: f64,
-    cross: DVec3,
-) -> Option<NewtonRoot> {
-    let inside = |x: f64| (-PARAM_SLACK..=1.0 + PARAM_SLACK).contains(&x);
-    if !inside(u) || !inside(v) {
-        return None;
+impl NewtonRoot {
+    /// The root if [`refine`] accepts it: (u, v) in [0, 1]² up to [`PARAM_SLACK`] (then
+    /// clamped) and t in the frame's interval.
+    pub fn accepted(self, frame: &RayFrame) -> Option<NewtonRoot> {
+        let inside = |x: f64| (-PARAM_SLACK..=1.0 + PARAM_SLACK).contains(&x);
+        let in_interval = self.t >= frame.t_min && self.t <= frame.t_max;
+        if !(inside(self.u) && inside(self.v) && in_interval) {
+            return None;
+        }
+        Some(NewtonRoot {
+            u: self.u.clamp(0.0, 1.0),
+            v: self.v.clamp(0.0, 1.0),
+            ..self
+        })
     }
-    let t = frame.t_axis.dot(point - frame.origin);
-    if !(t >= frame.t_min && t <= frame.t_max) {
-        return None;
-    }
-    Some(NewtonRoot {
-        u: u.clamp(0.0, 1.0),
-        v: v.clamp(0.0, 1.0),
-        t,
-        point,
-        residual,
-        cos_incidence: cross.dot(frame.t_axis) * frame.dir.length() / cross.length(),
-    })
 }
 
 /// Solves `[a b; c e]·x = (p, q)`. Where the matrix is near singular (|det| below 1e-12 of

@@ -93,6 +93,10 @@ pub struct SubdivisionIntersector {
     /// half-angle enlarged by half plus [`CONE_MARGIN`]; a half-angle beyond 90° is stored
     /// as sin = 2 (always).
     normal_cones: Vec<[f32; 4]>,
+    /// Whether the cones are exact (bilinear patches), so that no crease can hide between
+    /// the samples and [`MIN_TWIN_COS`] does not apply: a ray grazing a flat ground needs
+    /// no twin search.
+    exact_cones: bool,
 }
 
 /// An axis-aligned box in f32 whose bounds are rounded outwards from f64, so that it still
@@ -227,6 +231,10 @@ impl SubdivisionIntersector {
             .collect();
         // Normals on a grid of half-leaf spacing from half a leaf before the patch to half a
         // leaf beyond it (clamped to the patch), shared by the leaves whose regions overlap.
+        // The samples include each region's corners; on a bilinear patch ∂S/∂u is linear in
+        // v and ∂S/∂v in u, so the normal ∂S/∂u × ∂S/∂v is bilinear and every normal of the
+        // region is a convex combination of the corners': the sampled cone is exact.
+        let exact_cones = patch.degree_u() <= 1 && patch.degree_v() <= 1;
         let h = 1.0 / side as f64;
         let samples = 2 * side + 3;
         let at = |k: usize| ((k as f64 * 0.5 - 0.5) * h).clamp(0.0, 1.0);
@@ -249,7 +257,12 @@ impl SubdivisionIntersector {
                     .fold(1.0f64, f64::min)
                     .clamp(-1.0, 1.0)
                     .acos();
-                let angle = 1.5 * spread + CONE_MARGIN;
+                let angle = if exact_cones {
+                    // Only the axis's rounding to f32: ≤ √3·2⁻²⁴ < 2e-7 radians.
+                    spread + 2e-7
+                } else {
+                    1.5 * spread + CONE_MARGIN
+                };
                 let sin = if axis == DVec3::ZERO || angle >= std::f64::consts::FRAC_PI_2 {
                     2.0
                 } else {
@@ -272,6 +285,7 @@ impl SubdivisionIntersector {
             corners,
             leaf_radius,
             normal_cones,
+            exact_cones,
         }
     }
 
@@ -365,9 +379,9 @@ impl SubdivisionIntersector {
     /// Newton on the leaf (iu, iv): from the leaf-local `estimate` of [`Self::leaf_start`],
     /// then (while that fails) from its four quarter points, each confined to the leaf grown
     /// by [`LEAF_MARGIN`]; not from the quarter points when the estimate converged to a root
-    /// outside the ray's interval and the ray crosses the region only once (by the normal
-    /// cone), the common case of a secondary ray leaving its own surface (ambient-occlusion
-    /// rays of the default scene: 9.15 → 4.12 evaluations of S per ray).
+    /// outside the patch or the ray's interval and the ray crosses the region only once (by
+    /// the normal cone), the common case of a secondary ray leaving its own surface
+    /// (ambient-occlusion rays of the default scene: 9.15 → 4.12 evaluations of S per ray).
     ///
     /// A grazing root (where the leaf's normal cone reaches the plane perpendicular to the
     /// ray) may have a nearer twin on the other side of the fold where the ray touches the
@@ -399,19 +413,16 @@ impl SubdivisionIntersector {
         let across = axis.dot(frame.t_axis).abs() * frame.dir.length();
         // No normal of the region is perpendicular to the ray: it crosses the region once.
         let single_crossing = across > cone[3] as f64;
-        // Newton from the estimate, on the whole line: its iterates do not depend on the
-        // interval, so a root outside it is the one the bounded search would have rejected.
-        // Where the ray crosses the region once, that root is the region's only one (a ray
-        // leaving its own surface converges back to its origin): no other start can help.
-        let line = RayFrame {
-            t_min: f64::NEG_INFINITY,
-            t_max: f64::INFINITY,
-            ..*frame
-        };
+        // Where the ray crosses the region once, the root Newton converges to from the
+        // estimate is the region's only one: if it lies outside the patch or the interval
+        // (a ray leaving its own surface converges back to its origin; a ray grazing a flat
+        // patch beyond its edge converges to the plane there), no other start can help.
         let start = (u0 + estimate.0 * h, v0 + estimate.1 * h);
-        let root = match newton::refine(&self.patch, &line, &self.tolerance, start, &region, work) {
-            Some(root) if root.t >= frame.t_min && root.t <= frame.t_max => root,
-            Some(_) if single_crossing => return None,
+        let first =
+            newton::refine_anywhere(&self.patch, frame, &self.tolerance, start, &region, work);
+        let root = match first.map(|found| found.accepted(frame)) {
+            Some(Some(root)) => root,
+            Some(None) if single_crossing => return None,
             _ => [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)]
                 .into_iter()
                 .find_map(|(a, b)| {
@@ -420,7 +431,10 @@ impl SubdivisionIntersector {
                 })?,
         };
         // Occlusion needs a root, not the nearest one.
-        if any_hit || single_crossing && root.cos_incidence.abs() >= MIN_TWIN_COS {
+        // (NaN at a pole, where the cross product vanishes, counts as nearly tangent.)
+        let cos = root.cos_incidence.abs();
+        let creases_possible = !self.exact_cones && (cos.is_nan() || cos < MIN_TWIN_COS);
+        if any_hit || single_crossing && !creases_possible {
             return Some(root);
         }
         // Roots closer than the tolerance are the same root.
@@ -435,7 +449,6 @@ impl SubdivisionIntersector {
             (0.75, 0.75),
         ]
         .map(|(a, b)| (u0 + a * h, v0 + b * h));
-        let cos = root.cos_incidence.abs();
         let exhaustive = model.is_none() || cos.is_nan() || cos < MIN_TWIN_COS;
         let leaf_starts = if exhaustive { &leaf_starts[..] } else { &[] };
         model
@@ -864,6 +877,31 @@ mod tests {
                     .any(|s| closest_over_sub_patches(s, &frame, level, &mut work).is_some());
                 assert!(hit, "level {level}: {ray:?} escapes the blob");
             }
+        }
+    }
+
+    /// A flat bilinear patch (the renderer's ground) has exact normal cones: rays grazing
+    /// it at 0.5° hit where the plane says, without a twin search (which costs ~25
+    /// evaluations of S where the sampled cones of curved patches call for it).
+    #[test]
+    fn grazing_rays_on_a_flat_bilinear_patch_need_no_twin_search() {
+        let ground = BezierPatch::from_fn(1, 1, |i, j| {
+            DVec3::new(20.0 * j as f64 - 10.0, 20.0 * i as f64 - 10.0, 0.0)
+        });
+        let s = SubdivisionIntersector::new(&ground, DEFAULT_TOLERANCE);
+        let angle = 0.5f64.to_radians();
+        for k in 0..50 {
+            let x = -9.0 + 0.2 * k as f64;
+            let dir = DVec3::new(angle.cos(), 0.0, -angle.sin());
+            let ray = Ray::new(DVec3::new(x, 1.0, 0.05), dir);
+            let mut work = Work::default();
+            let hit = s
+                .intersect(&ray, &mut work)
+                .expect("grazing ray hits the ground");
+            let expected = 0.05 / angle.sin();
+            assert!((hit.t - expected).abs() <= 1e-9 * expected, "{hit:?}");
+            assert!(hit.point.z.abs() < 1e-12);
+            assert!(work.newton_iterations <= 6, "{work:?}");
         }
     }
 
