@@ -9,22 +9,16 @@ use std::process::{Command, Output};
 use patchtrace_render::Method;
 use serde_json::Value;
 
+mod support;
+
+use support::temp_dir;
+
 fn patchtrace(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_patchtrace"))
         .args(args)
         .current_dir(cwd)
         .output()
         .expect("run patchtrace")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "patchtrace-bench-cli-{name}-{}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn stdout(out: &Output) -> String {

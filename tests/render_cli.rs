@@ -4,19 +4,16 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod support;
+
+use support::temp_dir;
+
 fn patchtrace(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_patchtrace"))
         .args(args)
         .current_dir(cwd)
         .output()
         .expect("run patchtrace")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("patchtrace-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn assets() -> PathBuf {
