@@ -280,11 +280,17 @@ const LEAF_BUDGET: usize = 1 << 20;
 /// The deepest subdivision tree (at most [`MAX_DEPTH`]) whose leaves, over `patches`
 /// patches, fit in [`LEAF_BUDGET`].
 fn subdivision_depth(patches: usize) -> u32 {
-    let mut depth = MIN_DEPTH;
-    while depth < MAX_DEPTH && patches.saturating_mul(1 << (2 * (depth + 1))) <= LEAF_BUDGET {
-        depth += 1;
+    deepest_level_within(patches, LEAF_BUDGET, MIN_DEPTH)
+}
+
+/// The deepest quadtree level in `shallowest..=MAX_DEPTH` at which `patches` patches have at
+/// most `budget` sub-patches (4^level each), or `shallowest` if none fits.
+fn deepest_level_within(patches: usize, budget: usize, shallowest: u32) -> u32 {
+    let mut level = shallowest;
+    while level < MAX_DEPTH && patches.saturating_mul(1 << (2 * (level + 1))) <= budget {
+        level += 1;
     }
-    depth
+    level
 }
 
 /// The number of BVH primitives [`sub_patch_level`] aims at: at most 4× fewer or equal.
@@ -298,11 +304,7 @@ const SUB_PATCH_TARGET: usize = 1 << 16;
 /// The deepest quadtree level whose sub-patches, over all `patches`, number at most
 /// [`SUB_PATCH_TARGET`] (patches shallower than it contribute their leaves).
 fn sub_patch_level(patches: usize) -> u32 {
-    let mut level = 0;
-    while level < MAX_DEPTH && patches.saturating_mul(1 << (2 * (level + 1))) <= SUB_PATCH_TARGET {
-        level += 1;
-    }
-    level
+    deepest_level_within(patches, SUB_PATCH_TARGET, 0)
 }
 
 #[derive(Debug)]
