@@ -1,18 +1,19 @@
-//! The acceleration structure: an obvhs BVH over the scene's primitives — whole patches for
-//! the exact methods, triangles for tessellation — answering closest-hit (`intersect`) and
-//! any-hit (`intersect_p`) queries in f64.
+//! The acceleration structure: a BVH over the scene's primitives — sub-patches or patch
+//! pieces for the exact methods, triangles for tessellation — answering closest-hit
+//! (`intersect`) and any-hit (`intersect_p`) queries in f64. obvhs builds the binary tree;
+//! it is traversed as the 4-wide [`WideBvh`] collapsed from it.
 //!
-//! obvhs stores f32 boxes and traverses with an f32 copy of the ray. Two things keep that
+//! The BVH stores f32 boxes and traverses with an f32 copy of the ray. Two things keep that
 //! conservative, so the f32 BVH never culls a primitive the f64 ray hits:
 //! - every primitive box is rounded outward to f32 and padded by
 //!   `16 ε_f32 · reach`, with `reach` the largest coordinate magnitude of the scene or the
 //!   camera. The f32 ray's points differ from the f64 ray's by at most ~(|o| + 4t)·ε_f32
-//!   (rounded origin, direction, reciprocal and slab products; obvhs also clamps direction
-//!   components below ε_f32 to ε_f32, which moves points by ≤ t·ε_f32), and t ≤ 2·reach
-//!   inside the scene;
+//!   (rounded origin, direction, reciprocal and slab products; direction components below
+//!   ε_f32 are clamped to ε_f32, which moves points by ≤ t·ε_f32), and t ≤ 2·reach inside
+//!   the scene;
 //! - hit distances handed back to the traversal are rounded up to the next f32.
 //!
-//! Primitive ids in obvhs are BVH slots: primitives are reordered once by
+//! Primitive ids in the BVH are slots: primitives are reordered once by obvhs's
 //! `primitive_indices` after the build, so slot = index.
 
 use std::time::Duration;
@@ -21,7 +22,6 @@ use glam::{DVec3, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
-use obvhs::ray::{Ray as BvhRay, RayHit};
 use patchtrace_patch::intersect::newton::{NewtonRoot, RayFrame};
 use patchtrace_patch::intersect::subdivision::{MAX_DEPTH, MIN_DEPTH};
 use patchtrace_patch::{
@@ -31,6 +31,7 @@ use patchtrace_patch::{
 use rayon::prelude::*;
 
 use crate::scene::Object;
+use crate::wide_bvh::{BoxRay, Visit, WideBvh};
 
 /// How rays meet patches.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -316,7 +317,7 @@ enum Primitives {
 
 /// The scene's geometry under a BVH.
 pub struct Accel {
-    bvh: Bvh2,
+    bvh: WideBvh,
     primitives: Primitives,
     method: Method,
     geometry_bytes: usize,
@@ -329,7 +330,7 @@ impl std::fmt::Debug for Accel {
         f.debug_struct("Accel")
             .field("method", &self.method)
             .field("primitives", &self.primitive_count)
-            .field("bvh_nodes", &self.bvh.nodes.len())
+            .field("bvh_nodes", &self.bvh.node_count())
             .finish_non_exhaustive()
     }
 }
@@ -500,7 +501,8 @@ impl Accel {
         };
         let geometry_bytes = set.intersectors.iter().map(|i| i.bytes()).sum::<usize>();
         let primitive_count = set.intersectors.len();
-        let bvh_bytes = bvh_bytes(&bvh)
+        let bvh = WideBvh::from_bvh2(&bvh);
+        let bvh_bytes = bvh.bytes()
             + set.ids.len() * (std::mem::size_of::<PrimitiveId>() + 1)
             + set.domains.len() * std::mem::size_of::<Domain>();
         Accel {
@@ -533,7 +535,8 @@ impl Accel {
             .iter()
             .map(|i| i.bytes())
             .sum::<usize>();
-        let bvh_bytes = bvh_bytes(&bvh)
+        let bvh = WideBvh::from_bvh2(&bvh);
+        let bvh_bytes = bvh.bytes()
             + sub_patches.len() * std::mem::size_of::<(u32, u32)>()
             + patches.ids.len() * std::mem::size_of::<PrimitiveId>()
             + patches.flip.len();
@@ -598,7 +601,8 @@ impl Accel {
         let count = set.corners.len();
         let geometry_bytes =
             count * (std::mem::size_of::<[Vec3; 3]>() * 2 + std::mem::size_of::<[[f32; 2]; 3]>());
-        let bvh_bytes = bvh_bytes(&bvh) + count * (std::mem::size_of::<PrimitiveId>() + 1);
+        let bvh = WideBvh::from_bvh2(&bvh);
+        let bvh_bytes = bvh.bytes() + count * (std::mem::size_of::<PrimitiveId>() + 1);
         Accel {
             bvh,
             primitives: Primitives::Triangles(set),
@@ -628,39 +632,36 @@ impl Accel {
         self.primitive_count
     }
 
-    fn bvh_ray(ray: &Ray) -> Option<BvhRay> {
+    /// The f32 ray of the box tests and its f32 t_max (rounded up), or `None` for a ray
+    /// that can hit nothing.
+    fn box_ray(ray: &Ray) -> Option<(BoxRay, f32)> {
         if !ray.is_valid() {
             return None;
         }
-        let o = ray.origin.as_vec3();
-        let d = ray.dir.as_vec3();
-        if !o.is_finite() || !d.is_finite() || d.length_squared() == 0.0 {
-            return None;
-        }
+        let box_ray = BoxRay::new(ray.origin.as_vec3(), ray.dir.as_vec3())?;
         let t_max = if ray.t_max.is_finite() {
             round_up_f32(ray.t_max)
         } else {
             f32::INFINITY
         };
-        Some(BvhRay::new(o.into(), d.into(), 0.0, t_max))
+        Some((box_ray, t_max))
     }
 
     /// The closest hit with t ∈ [ray.t_min, ray.t_max].
     pub fn intersect(&self, ray: &Ray, work: &mut Work) -> Option<SurfaceHit> {
-        let bvh_ray = Self::bvh_ray(ray)?;
-        let mut hit = RayHit::none();
+        let (box_ray, box_t_max) = Self::box_ray(ray)?;
         match &self.primitives {
             Primitives::Subdivision(set) => {
-                Self::intersect_exact(&self.bvh, set, ray, bvh_ray, &mut hit, work)
+                Self::intersect_exact(&self.bvh, set, ray, &box_ray, box_t_max, work)
             }
             Primitives::Clipping(set) => {
-                Self::intersect_exact(&self.bvh, set, ray, bvh_ray, &mut hit, work)
+                Self::intersect_exact(&self.bvh, set, ray, &box_ray, box_t_max, work)
             }
             Primitives::Triangles(set) => {
                 let wt = WatertightRay::new(ray)?;
                 let mut best: Option<(usize, TriangleHit)> = None;
                 let mut t_max = ray.t_max;
-                self.bvh.ray_traverse(bvh_ray, &mut hit, |_, slot| {
+                self.bvh.traverse(&box_ray, box_t_max, |slot| {
                     work.triangles_tested += 1;
                     let c = widen(&set.corners[slot]);
                     match wt
@@ -670,120 +671,123 @@ impl Accel {
                         Some(h) => {
                             t_max = h.t;
                             best = Some((slot, h));
-                            round_up_f32(h.t)
+                            Visit::Hit(round_up_f32(h.t))
                         }
-                        None => f32::INFINITY,
+                        None => Visit::Miss,
                     }
                 });
                 let (slot, h) = best?;
-                let c = widen(&set.corners[slot]);
-                let b = h.barycentric;
-                let mut normal = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
-                let ns = set.normals[slot].map(|n| n.as_dvec3());
-                let mut shading = (b[0] * ns[0] + b[1] * ns[1] + b[2] * ns[2]).normalize_or(normal);
-                // The triangle's winding follows ∂S/∂u × ∂S/∂v except where the grid
-                // collapses; orient the face normal by the interpolated one.
-                if normal.dot(shading) < 0.0 {
-                    normal = -normal;
-                }
-                if normal == DVec3::ZERO {
-                    normal = shading;
-                }
-                if set.flip[slot] {
-                    normal = -normal;
-                    shading = -shading;
-                }
-                let uv = set.uvs[slot].map(|p| p.map(f64::from));
-                let id = set.ids[slot];
-                Some(SurfaceHit {
-                    t: h.t,
-                    point: h.point,
-                    normal,
-                    shading_normal: shading,
-                    u: b[0] * uv[0][0] + b[1] * uv[1][0] + b[2] * uv[2][0],
-                    v: b[0] * uv[0][1] + b[1] * uv[1][1] + b[2] * uv[2][1],
-                    error: h.error,
-                    object: id.object,
-                    patch: id.patch,
-                })
+                Some(set.surface_hit(slot, h))
             }
         }
     }
 
     /// The closest hit on the primitives of an exact method.
     fn intersect_exact<P: ExactPrimitives>(
-        bvh: &Bvh2,
+        bvh: &WideBvh,
         set: &P,
         ray: &Ray,
-        bvh_ray: BvhRay,
-        hit: &mut RayHit,
+        box_ray: &BoxRay,
+        box_t_max: f32,
         work: &mut Work,
     ) -> Option<SurfaceHit> {
         let frame = RayFrame::new(ray)?;
         let mut best = None;
         let mut t_max = ray.t_max;
-        bvh.ray_traverse(bvh_ray, hit, |_, slot| {
+        bvh.traverse(box_ray, box_t_max, |slot| {
             match set.find(slot, &frame.with_t_max(t_max), false, work) {
-                // The intersectors honour [t_min, t_max]; obvhs does not check t_min itself.
+                // The intersectors honour [t_min, t_max]; the traversal does not know t_min.
                 Some(found) if P::t(&found) >= ray.t_min && P::t(&found) <= t_max => {
                     t_max = P::t(&found);
                     best = Some(found);
-                    round_up_f32(t_max)
+                    Visit::Hit(round_up_f32(t_max))
                 }
-                _ => f32::INFINITY,
+                _ => Visit::Miss,
             }
         });
         best.map(|found| set.surface_hit(found))
     }
 
-    /// Whether `ray` misses every primitive of an exact method (any-hit traversal).
-    fn misses_exact<P: ExactPrimitives>(
+    /// Whether `ray` hits any primitive of an exact method (any-hit traversal).
+    fn hits_exact<P: ExactPrimitives>(
         &self,
         set: &P,
         ray: &Ray,
-        bvh_ray: BvhRay,
+        box_ray: &BoxRay,
+        box_t_max: f32,
         work: &mut Work,
     ) -> bool {
         let Some(frame) = RayFrame::new(ray) else {
-            return true;
+            return false;
         };
-        // ray_traverse_miss stops at the first primitive whose returned t is below the f32
-        // t_max; report a hit as −∞.
-        self.bvh.ray_traverse_miss(bvh_ray, |_, slot| {
+        self.bvh.traverse(box_ray, box_t_max, |slot| {
             if set.find(slot, &frame, true, work).is_some() {
-                f32::NEG_INFINITY
+                Visit::Stop
             } else {
-                f32::INFINITY
+                Visit::Miss
             }
         })
     }
 
     /// Whether anything is hit with t ∈ [ray.t_min, ray.t_max] (shadow rays).
     pub fn intersect_p(&self, ray: &Ray, work: &mut Work) -> bool {
-        let Some(bvh_ray) = Self::bvh_ray(ray) else {
+        let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
             return false;
         };
-        // ray_traverse_miss stops at the first primitive whose returned t is below the f32
-        // t_max; a hit is reported as −∞.
-        let miss = match &self.primitives {
-            Primitives::Subdivision(set) => self.misses_exact(set, ray, bvh_ray, work),
-            Primitives::Clipping(set) => self.misses_exact(set, ray, bvh_ray, work),
+        match &self.primitives {
+            Primitives::Subdivision(set) => self.hits_exact(set, ray, &box_ray, box_t_max, work),
+            Primitives::Clipping(set) => self.hits_exact(set, ray, &box_ray, box_t_max, work),
             Primitives::Triangles(set) => {
                 let Some(wt) = WatertightRay::new(ray) else {
                     return false;
                 };
-                self.bvh.ray_traverse_miss(bvh_ray, |_, slot| {
+                self.bvh.traverse(&box_ray, box_t_max, |slot| {
                     work.triangles_tested += 1;
                     let c = widen(&set.corners[slot]);
                     if wt.intersect(c[0], c[1], c[2]).is_some() {
-                        f32::NEG_INFINITY
+                        Visit::Stop
                     } else {
-                        f32::INFINITY
+                        Visit::Miss
                     }
                 })
             }
-        };
-        !miss
+        }
+    }
+}
+
+impl TriangleSet {
+    /// The scene's hit record of triangle `slot`'s hit.
+    fn surface_hit(&self, slot: usize, h: TriangleHit) -> SurfaceHit {
+        let c = widen(&self.corners[slot]);
+        let b = h.barycentric;
+        let mut normal = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
+        let ns = self.normals[slot].map(|n| n.as_dvec3());
+        let mut shading = (b[0] * ns[0] + b[1] * ns[1] + b[2] * ns[2]).normalize_or(normal);
+        // The triangle's winding follows ∂S/∂u × ∂S/∂v except where the grid collapses;
+        // orient the face normal by the interpolated one.
+        if normal.dot(shading) < 0.0 {
+            normal = -normal;
+        }
+        if normal == DVec3::ZERO {
+            normal = shading;
+        }
+        if self.flip[slot] {
+            normal = -normal;
+            shading = -shading;
+        }
+        let uv = self.uvs[slot].map(|p| p.map(f64::from));
+        let id = self.ids[slot];
+        SurfaceHit {
+            t: h.t,
+            point: h.point,
+            normal,
+            shading_normal: shading,
+            u: b[0] * uv[0][0] + b[1] * uv[1][0] + b[2] * uv[2][0],
+            v: b[0] * uv[0][1] + b[1] * uv[1][1] + b[2] * uv[2][1],
+            error: h.error,
+            object: id.object,
+            patch: id.patch,
+        }
     }
 }
 
@@ -791,11 +795,6 @@ impl Accel {
 #[inline]
 fn widen(c: &[Vec3; 3]) -> [DVec3; 3] {
     c.map(|p| p.as_dvec3())
-}
-
-fn bvh_bytes(bvh: &Bvh2) -> usize {
-    bvh.nodes.len() * std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>()
-        + bvh.primitive_indices.len() * std::mem::size_of::<u32>()
 }
 
 #[cfg(test)]

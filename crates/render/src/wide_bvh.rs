@@ -1,0 +1,476 @@
+//! A 4-wide BVH collapsed from obvhs's binary one, traversed nearest child first.
+//!
+//! obvhs builds good trees (PLOC with SAH reinsertion), but its `Bvh2` traversal tests one
+//! box at a time and, for the teapot's camera rays, was about half of the subdivision
+//! method's and most of the tessellation method's instructions per ray. Here every node
+//! holds the boxes of up to four children as structure-of-arrays f32 lanes, so one node
+//! visit is a single four-lane slab test that the compiler vectorises with SSE2 (Wald,
+//! Benthin, Boulos; "Getting rid of packets", IRT 2008; Dammertz, Hanika, Keller; "Shallow
+//! bounding volume hierarchies for fast SIMD ray tracing of incoherent rays", EGSR 2008).
+//!
+//! The slab arithmetic is obvhs's — `(plane − origin) · (1 / direction)` in f32, with
+//! direction components below ε_f32 in magnitude replaced by ±ε_f32 — so the conservative
+//! padding argument of `accel.rs` carries over unchanged.
+
+use glam::Vec3;
+use obvhs::bvh2::Bvh2;
+
+/// Children per node.
+const WIDTH: usize = 4;
+
+/// Traversal stack entries kept on the call stack; deeper trees use a heap stack.
+const INLINE_STACK: usize = 64;
+
+/// One node: the boxes of its children, lane k for child k.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+struct Node {
+    /// `min[axis][child]`.
+    min: [[f32; WIDTH]; 3],
+    /// `max[axis][child]`.
+    max: [[f32; WIDTH]; 3],
+    /// Inner child: its node index; leaf child: its first primitive slot.
+    first: [u32; WIDTH],
+    /// Leaf child: its number of primitives; inner child or unused lane: 0.
+    count: [u32; WIDTH],
+}
+
+impl Node {
+    /// No children: every lane's box is inverted to ±∞, which no ray enters (its near
+    /// plane distance is +∞ and its far one −∞ for either sign of the direction).
+    const EMPTY: Node = Node {
+        min: [[f32::INFINITY; WIDTH]; 3],
+        max: [[f32::NEG_INFINITY; WIDTH]; 3],
+        first: [0; WIDTH],
+        count: [0; WIDTH],
+    };
+
+    fn set_child(&mut self, lane: usize, aabb: &obvhs::aabb::Aabb, first: u32, count: u32) {
+        for axis in 0..3 {
+            self.min[axis][lane] = aabb.min[axis];
+            self.max[axis][lane] = aabb.max[axis];
+        }
+        self.first[lane] = first;
+        self.count[lane] = count;
+    }
+
+    /// Per child, whether the ray meets its box within [0, t_max], and the distance at
+    /// which it enters it (clamped to 0).
+    #[inline(always)]
+    fn entry_distances(&self, ray: &BoxRay, t_max: f32) -> ([bool; WIDTH], [f32; WIDTH]) {
+        let mut near = [0.0f32; WIDTH];
+        let mut far = [t_max; WIDTH];
+        for axis in 0..3 {
+            let (near_planes, far_planes) = if ray.negative[axis] {
+                (&self.max[axis], &self.min[axis])
+            } else {
+                (&self.min[axis], &self.max[axis])
+            };
+            for k in 0..WIDTH {
+                let t0 = (near_planes[k] - ray.origin[axis]) * ray.inv_dir[axis];
+                let t1 = (far_planes[k] - ray.origin[axis]) * ray.inv_dir[axis];
+                near[k] = if t0 > near[k] { t0 } else { near[k] };
+                far[k] = if t1 < far[k] { t1 } else { far[k] };
+            }
+        }
+        let mut hit = [false; WIDTH];
+        for k in 0..WIDTH {
+            hit[k] = near[k] <= far[k];
+        }
+        (hit, near)
+    }
+}
+
+/// A ray prepared for box tests: f32 origin, reciprocal direction and its signs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoxRay {
+    origin: [f32; 3],
+    inv_dir: [f32; 3],
+    negative: [bool; 3],
+}
+
+impl BoxRay {
+    /// `None` for a non-finite origin or direction, or a zero direction.
+    pub fn new(origin: Vec3, dir: Vec3) -> Option<BoxRay> {
+        if !origin.is_finite() || !dir.is_finite() || dir == Vec3::ZERO {
+            return None;
+        }
+        // obvhs's `safe_inverse`: the reciprocal stays finite, so a slab product is never
+        // NaN (0 · ∞) and an axis-parallel ray still meets boxes it starts inside.
+        let inverse = |x: f32| {
+            if x.abs() <= f32::EPSILON {
+                x.signum() / f32::EPSILON
+            } else {
+                1.0 / x
+            }
+        };
+        let inv_dir = [inverse(dir.x), inverse(dir.y), inverse(dir.z)];
+        Some(BoxRay {
+            origin: origin.to_array(),
+            inv_dir,
+            negative: inv_dir.map(|x| x < 0.0),
+        })
+    }
+}
+
+/// What a primitive test tells the traversal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Visit {
+    /// Nothing found.
+    Miss,
+    /// A hit at this distance: boxes entered beyond it are culled from now on.
+    Hit(f32),
+    /// Done: end the traversal (any-hit queries).
+    Stop,
+}
+
+/// A stack entry: a node to visit or a leaf to test, and where the ray enters its box.
+#[derive(Clone, Copy, Debug, Default)]
+struct Entry {
+    first: u32,
+    count: u32,
+    t: f32,
+}
+
+/// The 4-wide BVH over primitive slots `0..n` (the slots of the `Bvh2` it was made from).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WideBvh {
+    nodes: Vec<Node>,
+    /// Entries the traversal stack may need: 3 per level below the root, plus 4.
+    stack_size: usize,
+}
+
+impl WideBvh {
+    /// Collapses `bvh`: each node takes the children of its binary node and, while it has
+    /// fewer than four, replaces the inner child of largest surface area by that child's
+    /// two children (the standard collapse, which keeps the SAH order of obvhs's tree).
+    pub fn from_bvh2(bvh: &Bvh2) -> WideBvh {
+        let Some(root) = bvh.nodes.first() else {
+            return WideBvh::default();
+        };
+        if bvh.primitive_indices.is_empty() {
+            return WideBvh::default();
+        }
+        let mut nodes = vec![Node::EMPTY];
+        if root.is_leaf() {
+            nodes[0].set_child(0, &root.aabb, root.first_index, root.prim_count);
+            return WideBvh {
+                nodes,
+                stack_size: WIDTH,
+            };
+        }
+        let mut max_depth = 1;
+        // (binary inner node, its wide node, depth of the wide node)
+        let mut pending = vec![(0usize, 0usize, 1usize)];
+        while let Some((binary, wide, depth)) = pending.pop() {
+            max_depth = max_depth.max(depth);
+            let first = bvh.nodes[binary].first_index as usize;
+            let mut children = [first, first + 1, 0, 0];
+            let mut count = 2;
+            while count < WIDTH {
+                let largest = (0..count)
+                    .filter(|&k| !bvh.nodes[children[k]].is_leaf())
+                    .max_by(|&a, &b| {
+                        let area = |k: usize| bvh.nodes[children[k]].aabb.half_area();
+                        area(a).total_cmp(&area(b))
+                    });
+                let Some(k) = largest else { break };
+                let first = bvh.nodes[children[k]].first_index as usize;
+                children[k] = first;
+                children[count] = first + 1;
+                count += 1;
+            }
+            let mut node = Node::EMPTY;
+            for (lane, &c) in children[..count].iter().enumerate() {
+                let child = &bvh.nodes[c];
+                if child.is_leaf() {
+                    node.set_child(lane, &child.aabb, child.first_index, child.prim_count);
+                } else {
+                    let index = nodes.len();
+                    nodes.push(Node::EMPTY);
+                    pending.push((c, index, depth + 1));
+                    node.set_child(lane, &child.aabb, index as u32, 0);
+                }
+            }
+            nodes[wide] = node;
+        }
+        WideBvh {
+            nodes,
+            stack_size: 3 * (max_depth - 1) + WIDTH,
+        }
+    }
+
+    /// Bytes held by the nodes.
+    pub fn bytes(&self) -> usize {
+        self.nodes.len() * std::mem::size_of::<Node>()
+    }
+
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Visits the primitive slots whose leaf boxes the ray enters within [0, t_max], leaves
+    /// in order of entry distance, skipping leaves entered beyond the nearest
+    /// [`Visit::Hit`] so far. Returns whether `visit` stopped the traversal.
+    #[inline]
+    pub fn traverse(&self, ray: &BoxRay, t_max: f32, visit: impl FnMut(usize) -> Visit) -> bool {
+        if self.stack_size <= INLINE_STACK {
+            self.traverse_with(&mut [Entry::default(); INLINE_STACK], ray, t_max, visit)
+        } else {
+            let mut stack = vec![Entry::default(); self.stack_size];
+            self.traverse_with(&mut stack, ray, t_max, visit)
+        }
+    }
+
+    #[inline(always)]
+    fn traverse_with(
+        &self,
+        stack: &mut [Entry],
+        ray: &BoxRay,
+        mut t_max: f32,
+        mut visit: impl FnMut(usize) -> Visit,
+    ) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        stack[0] = Entry {
+            first: 0,
+            count: 0,
+            t: f32::NEG_INFINITY,
+        };
+        let mut size = 1;
+        while size > 0 {
+            size -= 1;
+            let entry = stack[size];
+            if entry.t > t_max {
+                continue;
+            }
+            if entry.count > 0 {
+                for slot in entry.first..entry.first + entry.count {
+                    match visit(slot as usize) {
+                        Visit::Miss => {}
+                        Visit::Hit(t) => t_max = t_max.min(t),
+                        Visit::Stop => return true,
+                    }
+                }
+                continue;
+            }
+            let node = &self.nodes[entry.first as usize];
+            let (hit, entry_t) = node.entry_distances(ray, t_max);
+            // Gather the children the ray enters, farthest first, so that the nearest is
+            // popped next. Usually one or two are entered: insertion beats a sorting network.
+            let mut entered = [0usize; WIDTH];
+            let mut count = 0;
+            for k in 0..WIDTH {
+                if hit[k] {
+                    let mut at = count;
+                    while at > 0 && entry_t[entered[at - 1]] < entry_t[k] {
+                        entered[at] = entered[at - 1];
+                        at -= 1;
+                    }
+                    entered[at] = k;
+                    count += 1;
+                }
+            }
+            for &k in &entered[..count] {
+                stack[size] = Entry {
+                    first: node.first[k],
+                    count: node.count[k],
+                    t: entry_t[k],
+                };
+                size += 1;
+            }
+        }
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use obvhs::BvhBuildParams;
+    use obvhs::aabb::Aabb;
+    use obvhs::bvh2::builder::build_bvh2;
+    use std::time::Duration;
+
+    /// A deterministic pseudo-random generator (splitmix64), for reproducible scenes.
+    fn random(state: &mut u64) -> f32 {
+        *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn random_boxes(n: usize, seed: u64) -> Vec<Aabb> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                let c = Vec3::new(random(&mut s), random(&mut s), random(&mut s)) * 10.0;
+                let h = Vec3::new(random(&mut s), random(&mut s), random(&mut s)) * 0.3;
+                Aabb::new((c - h).into(), (c + h).into())
+            })
+            .collect()
+    }
+
+    /// Where `ray` enters `b` within [0, t_max], by the same f32 slab arithmetic.
+    fn brute_entry(ray: &BoxRay, b: &Aabb, t_max: f32) -> Option<f32> {
+        let mut node = Node::EMPTY;
+        node.set_child(0, b, 0, 1);
+        let (hit, t) = node.entry_distances(ray, t_max);
+        hit[0].then_some(t[0])
+    }
+
+    fn presets() -> Vec<(&'static str, BvhBuildParams)> {
+        vec![
+            ("fastest", BvhBuildParams::fastest_build()),
+            ("very_fast", BvhBuildParams::very_fast_build()),
+            ("fast", BvhBuildParams::fast_build()),
+            ("medium", BvhBuildParams::medium_build()),
+            (
+                "medium, 1 per leaf",
+                BvhBuildParams {
+                    max_prims_per_leaf: 1,
+                    ..BvhBuildParams::medium_build()
+                },
+            ),
+        ]
+    }
+
+    fn build(boxes: &[Aabb], params: BvhBuildParams) -> (WideBvh, Vec<u32>) {
+        let bvh = build_bvh2(boxes, params, &mut Duration::ZERO);
+        (WideBvh::from_bvh2(&bvh), bvh.primitive_indices.clone())
+    }
+
+    fn rays(count: usize, seed: u64) -> Vec<BoxRay> {
+        let mut s = seed;
+        (0..count)
+            .map(|k| {
+                let o = Vec3::new(random(&mut s), random(&mut s), random(&mut s)) * 14.0 - 2.0;
+                let mut d = Vec3::new(random(&mut s), random(&mut s), random(&mut s)) - 0.5;
+                // Some axis-parallel rays, whose reciprocal components are clamped.
+                if k % 7 == 0 {
+                    d.x = 0.0;
+                }
+                if k % 11 == 0 && k % 7 != 0 {
+                    d.y = -0.0;
+                    d.z = 0.0;
+                }
+                BoxRay::new(o, d).unwrap()
+            })
+            .collect()
+    }
+
+    /// Every primitive whose box the ray enters is visited exactly once, for every build
+    /// preset; with one primitive per leaf, no other is (a leaf's primitives are visited
+    /// together, when the ray enters the leaf's box).
+    #[test]
+    fn visits_exactly_the_boxes_the_ray_enters() {
+        for n in [1, 2, 3, 5, 64, 1000] {
+            let boxes = random_boxes(n, n as u64);
+            for (name, params) in presets() {
+                let one_per_leaf = params.max_prims_per_leaf == 1;
+                let (bvh, order) = build(&boxes, params);
+                for ray in rays(300, 7) {
+                    let mut visited = vec![0; n];
+                    let stopped = bvh.traverse(&ray, f32::INFINITY, |slot| {
+                        visited[order[slot] as usize] += 1;
+                        Visit::Miss
+                    });
+                    assert!(!stopped);
+                    for (k, b) in boxes.iter().enumerate() {
+                        let entered = usize::from(brute_entry(&ray, b, f32::INFINITY).is_some());
+                        let context = format!("{name}, {n} boxes, box {k}, {ray:?}");
+                        assert!(visited[k] <= 1, "{context}");
+                        if one_per_leaf {
+                            assert_eq!(visited[k], entered, "{context}");
+                        } else {
+                            assert!(visited[k] >= entered, "{context}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Closest hit with boxes as the primitives (hit at the entry distance): the nearest
+    /// box is found, and fewer boxes are tested than without culling.
+    #[test]
+    fn closest_hit_culls_by_distance() {
+        let boxes = random_boxes(2000, 3);
+        let params = BvhBuildParams {
+            max_prims_per_leaf: 1,
+            ..BvhBuildParams::medium_build()
+        };
+        let (bvh, order) = build(&boxes, params);
+        let (mut tested, mut hits) = (0, 0);
+        for ray in rays(500, 9) {
+            let mut best = f32::INFINITY;
+            bvh.traverse(&ray, f32::INFINITY, |slot| {
+                tested += 1;
+                match brute_entry(&ray, &boxes[order[slot] as usize], best) {
+                    Some(t) => {
+                        best = best.min(t);
+                        Visit::Hit(t)
+                    }
+                    None => Visit::Miss,
+                }
+            });
+            let expected = boxes
+                .iter()
+                .filter_map(|b| brute_entry(&ray, b, f32::INFINITY))
+                .fold(f32::INFINITY, f32::min);
+            assert_eq!(best, expected, "{ray:?}");
+            hits += usize::from(best.is_finite());
+        }
+        let mut all = 0;
+        for ray in rays(500, 9) {
+            bvh.traverse(&ray, f32::INFINITY, |_| {
+                all += 1;
+                Visit::Miss
+            });
+        }
+        assert!(hits > 100, "{hits}");
+        assert!(
+            2 * tested < all,
+            "{tested} tests with culling, {all} without"
+        );
+    }
+
+    #[test]
+    fn stop_ends_the_traversal() {
+        let boxes = random_boxes(500, 4);
+        let (bvh, _) = build(&boxes, BvhBuildParams::medium_build());
+        for ray in rays(100, 5) {
+            let mut calls = 0;
+            let stopped = bvh.traverse(&ray, f32::INFINITY, |_| {
+                calls += 1;
+                Visit::Stop
+            });
+            assert_eq!(stopped, calls == 1);
+            assert!(calls <= 1);
+        }
+    }
+
+    #[test]
+    fn empty_and_degenerate_trees() {
+        let empty = WideBvh::from_bvh2(&build_bvh2(
+            &[] as &[Aabb],
+            BvhBuildParams::medium_build(),
+            &mut Duration::ZERO,
+        ));
+        let ray = BoxRay::new(Vec3::ZERO, Vec3::X).unwrap();
+        assert!(!empty.traverse(&ray, f32::INFINITY, |_| Visit::Stop));
+        // Many identical boxes: every one is visited.
+        let same = vec![Aabb::new(Vec3::splat(1.0).into(), Vec3::splat(2.0).into()); 300];
+        let (bvh, _) = build(&same, BvhBuildParams::medium_build());
+        let mut visits = 0;
+        bvh.traverse(&BoxRay::new(Vec3::ZERO, Vec3::ONE).unwrap(), 10.0, |_| {
+            visits += 1;
+            Visit::Miss
+        });
+        assert_eq!(visits, 300);
+        assert!(BoxRay::new(Vec3::ZERO, Vec3::ZERO).is_none());
+        assert!(BoxRay::new(Vec3::NAN, Vec3::X).is_none());
+    }
+}
