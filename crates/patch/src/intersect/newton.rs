@@ -100,6 +100,8 @@ pub struct RayFrame {
     pub origin: DVec3,
     /// The ray's direction as given (not normalised).
     pub dir: DVec3,
+    /// ‖dir‖.
+    pub dir_length: f64,
     /// `1 / dir` per component (±∞ for zero components), for slab tests.
     pub inv_dir: DVec3,
     /// `dir / ‖dir‖²`, so that `t = t_axis·(p − o)`.
@@ -119,7 +121,8 @@ impl RayFrame {
             return None;
         }
         let len2 = ray.dir.length_squared();
-        let unit = ray.dir / len2.sqrt();
+        let dir_length = len2.sqrt();
+        let unit = ray.dir / dir_length;
         if !unit.is_finite() || !len2.is_normal() {
             // Subnormal or overflowing ‖d‖²: no reliable frame.
             return None;
@@ -128,6 +131,7 @@ impl RayFrame {
         Some(Self {
             origin: ray.origin,
             dir: ray.dir,
+            dir_length,
             inv_dir: ray.dir.recip(),
             t_axis: ray.dir / len2,
             n1,
@@ -340,7 +344,7 @@ fn refine_deflated(
                 t: frame.t_axis.dot(current.d.point - frame.origin),
                 point: current.d.point,
                 residual: current.norm,
-                cos_incidence: n.dot(frame.t_axis) * frame.dir.length() / n.length(),
+                cos_incidence: n.dot(frame.t_axis) * frame.dir_length / n.length(),
             });
         }
         if work.newton_iterations - first >= MAX_NEWTON_ITERATIONS as u64 {

@@ -29,7 +29,7 @@
 //! [`super::newton::PARAM_SLACK`] accepts it on both sides. Tested by 100 000 rays from
 //! inside a closed six-patch blob (half of them aimed at shared edges and corners).
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 
 use super::newton::{self, NewtonTolerance, ParamRegion, RayFrame};
 use crate::{Aabb, BezierPatch, PatchHit, PatchIntersector, Ray, Work};
@@ -152,6 +152,18 @@ fn next_f32_toward_neg_inf(f: f32) -> f32 {
     }
     let bits = f.to_bits();
     f32::from_bits(if f > 0.0 { bits - 1 } else { bits + 1 })
+}
+
+/// The smallest and largest of four values, NaN ignored (as `f64::min` and `f64::max` do,
+/// but in one compare each).
+#[inline]
+fn min_max(d: [f64; 4]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for x in d {
+        lo = if x < lo { x } else { lo };
+        hi = if x > hi { x } else { hi };
+    }
+    (lo, hi)
 }
 
 /// A pending sub-patch on the traversal stack.
@@ -325,40 +337,85 @@ impl SubdivisionIntersector {
         let row = side + 1;
         let k = iv * row + iu;
         let r = self.leaf_radius[iv * side + iu] as f64 + crate::gamma(8) * frame.origin_magnitude;
-        // Corners 0 = (s, t) (0, 0), 1 = (1, 0), 2 = (0, 1), 3 = (1, 1).
-        let p = [k, k + 1, k + row, k + row + 1].map(|c| frame.project(widen(self.corners[c])));
-        let t_lo = p.iter().fold(f64::INFINITY, |m, q| m.min(q.z));
-        let t_hi = p.iter().fold(f64::NEG_INFINITY, |m, q| m.max(q.z));
-        let t_scale = frame.dir.length();
-        if t_lo * t_scale > frame.t_max * t_scale + r || t_hi * t_scale < frame.t_min * t_scale - r
-        {
+        let r2 = r * r;
+        // Corners 0 = (s, t) (0, 0), 1 = (1, 0), 2 = (0, 1), 3 = (1, 1), relative to the
+        // origin; x and y are their distances to the ray's two planes (`RayFrame::project`).
+        // Coordinates are computed only as far as the tests need them: half the leaves a ray
+        // reaches under the renderer's BVH are rejected by x or y alone.
+        let corner = |c: usize| widen(self.corners[c]) - frame.origin;
+        let w = [
+            corner(k),
+            corner(k + 1),
+            corner(k + row),
+            corner(k + row + 1),
+        ];
+        let x = [
+            frame.n1.dot(w[0]),
+            frame.n1.dot(w[1]),
+            frame.n1.dot(w[2]),
+            frame.n1.dot(w[3]),
+        ];
+        // Whether all of `d` lies more than r beyond 0, compared squared as d² > r²·len2
+        // (d are projections onto a normal of squared length len2).
+        let beyond = |d: [f64; 4], len2: f64| {
+            let (lo, hi) = min_max(d);
+            (lo > 0.0 && lo * lo > r2 * len2) || (hi < 0.0 && hi * hi > r2 * len2)
+        };
+        if beyond(x, 1.0) {
             return None;
         }
-        let r2 = r * r;
-        // Whether every corner lies more than r beyond the line through the trace with
-        // normal (nx, ny): compared squared, as d² > r²·‖n‖² with the sign of d.
-        let separated = |nx: f64, ny: f64| {
+        let y = [
+            frame.n2.dot(w[0]),
+            frame.n2.dot(w[1]),
+            frame.n2.dot(w[2]),
+            frame.n2.dot(w[3]),
+        ];
+        if beyond(y, 1.0) {
+            return None;
+        }
+        // Whether every corner lies more than r beyond the line through the trace normal to
+        // the edge or diagonal from corner a to corner b.
+        let separated = |a: usize, b: usize| {
+            let (nx, ny) = (y[a] - y[b], x[b] - x[a]);
             let len2 = nx * nx + ny * ny;
             if len2.is_nan() || len2 == 0.0 {
                 return false;
             }
-            let (lo, hi) = p
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
-                    let d = nx * q.x + ny * q.y;
-                    (lo.min(d), hi.max(d))
-                });
-            (lo > 0.0 && lo * lo > r2 * len2) || (hi < 0.0 && hi * hi > r2 * len2)
+            let d = [
+                nx * x[0] + ny * y[0],
+                nx * x[1] + ny * y[1],
+                nx * x[2] + ny * y[2],
+                nx * x[3] + ny * y[3],
+            ];
+            beyond(d, len2)
         };
-        if separated(1.0, 0.0) || separated(0.0, 1.0) {
+        if separated(0, 1)
+            || separated(1, 3)
+            || separated(3, 2)
+            || separated(2, 0)
+            || separated(0, 3)
+            || separated(1, 2)
+        {
             return None;
         }
-        for (a, b) in [(0, 1), (1, 3), (3, 2), (2, 0), (0, 3), (1, 2)] {
-            if separated(p[a].y - p[b].y, p[b].x - p[a].x) {
-                return None;
-            }
+        let (t_lo, t_hi) = min_max([
+            frame.t_axis.dot(w[0]),
+            frame.t_axis.dot(w[1]),
+            frame.t_axis.dot(w[2]),
+            frame.t_axis.dot(w[3]),
+        ]);
+        let t_scale = frame.dir_length;
+        if t_lo * t_scale > frame.t_max * t_scale + r || t_hi * t_scale < frame.t_min * t_scale - r
+        {
+            return None;
         }
         // B(s, t) = (1 − t)((1 − s)p₀ + s·p₁) + t((1 − s)p₂ + s·p₃) in the plane.
+        let p = [
+            DVec2::new(x[0], y[0]),
+            DVec2::new(x[1], y[1]),
+            DVec2::new(x[2], y[2]),
+            DVec2::new(x[3], y[3]),
+        ];
         let (mut s, mut t) = (0.5, 0.5);
         for _ in 0..3 {
             let b = (1.0 - t) * ((1.0 - s) * p[0] + s * p[1]) + t * ((1.0 - s) * p[2] + s * p[3]);
@@ -410,7 +467,7 @@ impl SubdivisionIntersector {
         let region = ParamRegion::around(u0, u0 + h, v0, v0 + h, LEAF_MARGIN);
         let cone = self.normal_cones[iv as usize * (1usize << self.depth) + iu as usize];
         let axis = DVec3::new(cone[0] as f64, cone[1] as f64, cone[2] as f64);
-        let across = axis.dot(frame.t_axis).abs() * frame.dir.length();
+        let across = axis.dot(frame.t_axis).abs() * frame.dir_length;
         // No normal of the region is perpendicular to the ray: it crosses the region once.
         let single_crossing = across > cone[3] as f64;
         // Where the ray crosses the region once, the root Newton converges to from the
@@ -543,7 +600,6 @@ impl SubdivisionIntersector {
         any_hit: bool,
         work: &mut Work,
     ) -> Option<newton::NewtonRoot> {
-        let frame = *frame;
         work.nodes_visited += 1;
         if level == self.depth {
             let (_, s, t) = self.leaf_start(&frame, iu, iv)?;
