@@ -18,8 +18,9 @@ use obvhs::bvh2::Bvh2;
 /// Children per node.
 const WIDTH: usize = 4;
 
-/// Traversal stack entries kept on the call stack; deeper trees use a heap stack.
-const INLINE_STACK: usize = 64;
+/// Traversal stack entries kept on the call stack. A ray of the teapot's 64×64 tessellation
+/// (tree depth 17–24) rarely holds more than 20; deeper stacks spill to the heap.
+const INLINE_STACK: usize = 48;
 
 /// One node: the boxes of its children, lane k for child k.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -136,8 +137,47 @@ struct Entry {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct WideBvh {
     nodes: Vec<Node>,
-    /// Entries the traversal stack may need: 3 per level below the root, plus 4.
-    stack_size: usize,
+}
+
+/// The traversal stack: inline entries first, then a heap spill (not allocated unless
+/// used), so that no tree is too deep and no ray allocates in the usual case.
+struct Stack {
+    inline: [Entry; INLINE_STACK],
+    len: usize,
+    spill: Vec<Entry>,
+}
+
+impl Stack {
+    #[inline(always)]
+    fn new() -> Stack {
+        Stack {
+            inline: [Entry::default(); INLINE_STACK],
+            len: 0,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, entry: Entry) {
+        if self.len < INLINE_STACK {
+            self.inline[self.len] = entry;
+            self.len += 1;
+        } else {
+            self.spill.push(entry);
+        }
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Entry> {
+        if let Some(entry) = self.spill.pop() {
+            return Some(entry);
+        }
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        Some(self.inline[self.len])
+    }
 }
 
 impl WideBvh {
@@ -154,16 +194,11 @@ impl WideBvh {
         let mut nodes = vec![Node::EMPTY];
         if root.is_leaf() {
             nodes[0].set_child(0, &root.aabb, root.first_index, root.prim_count);
-            return WideBvh {
-                nodes,
-                stack_size: WIDTH,
-            };
+            return WideBvh { nodes };
         }
-        let mut max_depth = 1;
-        // (binary inner node, its wide node, depth of the wide node)
-        let mut pending = vec![(0usize, 0usize, 1usize)];
-        while let Some((binary, wide, depth)) = pending.pop() {
-            max_depth = max_depth.max(depth);
+        // (binary inner node, its wide node)
+        let mut pending = vec![(0usize, 0usize)];
+        while let Some((binary, wide)) = pending.pop() {
             let first = bvh.nodes[binary].first_index as usize;
             let mut children = [first, first + 1, 0, 0];
             let mut count = 2;
@@ -188,16 +223,13 @@ impl WideBvh {
                 } else {
                     let index = nodes.len();
                     nodes.push(Node::EMPTY);
-                    pending.push((c, index, depth + 1));
+                    pending.push((c, index));
                     node.set_child(lane, &child.aabb, index as u32, 0);
                 }
             }
             nodes[wide] = node;
         }
-        WideBvh {
-            nodes,
-            stack_size: 3 * (max_depth - 1) + WIDTH,
-        }
+        WideBvh { nodes }
     }
 
     /// Bytes held by the nodes.
@@ -213,19 +245,8 @@ impl WideBvh {
     /// in order of entry distance, skipping leaves entered beyond the nearest
     /// [`Visit::Hit`] so far. Returns whether `visit` stopped the traversal.
     #[inline]
-    pub fn traverse(&self, ray: &BoxRay, t_max: f32, visit: impl FnMut(usize) -> Visit) -> bool {
-        if self.stack_size <= INLINE_STACK {
-            self.traverse_with(&mut [Entry::default(); INLINE_STACK], ray, t_max, visit)
-        } else {
-            let mut stack = vec![Entry::default(); self.stack_size];
-            self.traverse_with(&mut stack, ray, t_max, visit)
-        }
-    }
-
-    #[inline(always)]
-    fn traverse_with(
+    pub fn traverse(
         &self,
-        stack: &mut [Entry],
         ray: &BoxRay,
         mut t_max: f32,
         mut visit: impl FnMut(usize) -> Visit,
@@ -233,15 +254,13 @@ impl WideBvh {
         if self.nodes.is_empty() {
             return false;
         }
-        stack[0] = Entry {
+        let mut stack = Stack::new();
+        stack.push(Entry {
             first: 0,
             count: 0,
             t: f32::NEG_INFINITY,
-        };
-        let mut size = 1;
-        while size > 0 {
-            size -= 1;
-            let entry = stack[size];
+        });
+        while let Some(entry) = stack.pop() {
             if entry.t > t_max {
                 continue;
             }
@@ -273,12 +292,11 @@ impl WideBvh {
                 }
             }
             for &k in &entered[..count] {
-                stack[size] = Entry {
+                stack.push(Entry {
                     first: node.first[k],
                     count: node.count[k],
                     t: entry_t[k],
-                };
-                size += 1;
+                });
             }
         }
         false
@@ -450,6 +468,24 @@ mod tests {
             assert_eq!(stopped, calls == 1);
             assert!(calls <= 1);
         }
+    }
+
+    #[test]
+    fn the_stack_spills_to_the_heap_in_order() {
+        let mut stack = Stack::new();
+        let n = 3 * INLINE_STACK as u32;
+        for k in 0..n {
+            stack.push(Entry {
+                first: k,
+                count: 0,
+                t: 0.0,
+            });
+        }
+        assert_eq!(stack.spill.len(), n as usize - INLINE_STACK);
+        for k in (0..n).rev() {
+            assert_eq!(stack.pop().map(|e| e.first), Some(k));
+        }
+        assert!(stack.pop().is_none());
     }
 
     #[test]

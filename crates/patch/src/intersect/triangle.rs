@@ -146,14 +146,17 @@ impl WatertightRay {
         let e1 = edge_function(c, a);
         let e2 = edge_function(a, b);
         // Error bounds of the sheared coordinates and edge functions (PBR 4th ed., §6.8.4);
-        // x' = x + shear_x·z has |shear_x| ≤ 1, so its error scales with |x| + |z|.
-        let max_x = DVec3::new(a.x, b.x, c.x).abs().max_element();
-        let max_y = DVec3::new(a.y, b.y, c.y).abs().max_element();
-        let max_z_raw = DVec3::new(a.z, b.z, c.z).abs().max_element();
-        let delta_x = gamma(5) * (max_x + max_z_raw);
-        let delta_y = gamma(5) * (max_y + max_z_raw);
-        let delta_e = 2.0 * (gamma(2) * max_x * max_y + delta_y * max_x + delta_x * max_y);
-        let slack = if inclusive { 4.0 * delta_e } else { 0.0 };
+        // x' = x + shear_x·z has |shear_x| ≤ 1, so its error scales with |x| + |z|. Only
+        // computed once needed: most triangles a ray is tested against it misses.
+        let edge_error = || {
+            let max_x = DVec3::new(a.x, b.x, c.x).abs().max_element();
+            let max_y = DVec3::new(a.y, b.y, c.y).abs().max_element();
+            let max_z_raw = DVec3::new(a.z, b.z, c.z).abs().max_element();
+            let delta_x = gamma(5) * (max_x + max_z_raw);
+            let delta_y = gamma(5) * (max_y + max_z_raw);
+            2.0 * (gamma(2) * max_x * max_y + delta_y * max_x + delta_x * max_y)
+        };
+        let slack = if inclusive { 4.0 * edge_error() } else { 0.0 };
         if (e0 < -slack || e1 < -slack || e2 < -slack) && (e0 > slack || e1 > slack || e2 > slack) {
             return None;
         }
@@ -175,8 +178,9 @@ impl WatertightRay {
         let max_z = DVec3::new(az, bz, cz).abs().max_element();
         let delta_z = gamma(3) * max_z;
         let max_e = DVec3::new(e0, e1, e2).abs().max_element();
-        let delta_t =
-            3.0 * (gamma(3) * max_e * max_z + delta_e * max_z + delta_z * max_e) * inv_det.abs();
+        let delta_t = 3.0
+            * (gamma(3) * max_e * max_z + edge_error() * max_z + delta_z * max_e)
+            * inv_det.abs();
         if t <= delta_t {
             return None;
         }
