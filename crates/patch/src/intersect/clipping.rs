@@ -565,6 +565,7 @@ impl ClippingIntersector {
             residual: DVec2::new(p.x, p.y).length(),
             // Not needed by anything downstream of clipping; unknown here.
             cos_incidence: f64::NAN,
+            tangent_cross: None,
         })
     }
 }

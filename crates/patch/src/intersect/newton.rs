@@ -183,6 +183,10 @@ pub struct NewtonRoot {
     /// cos θ = d̂·(∂S/∂u × ∂S/∂v)/‖∂S/∂u × ∂S/∂v‖ at the root: near 0 for grazing rays
     /// (where a second root may lie close by), NaN where the cross product vanishes (poles).
     pub cos_incidence: f64,
+    /// ∂S/∂u × ∂S/∂v at `point` (the converged, unclamped parameters) when the root comes
+    /// from Newton's last evaluation, so that [`hit_from_root`] need not evaluate the patch
+    /// again; `None` makes it evaluate at (u, v).
+    pub tangent_cross: Option<DVec3>,
 }
 
 /// The tolerances of one patch for [`refine`], computed once per patch.
@@ -345,6 +349,7 @@ fn refine_deflated(
                 point: current.d.point,
                 residual: current.norm,
                 cos_incidence: n.dot(frame.t_axis) * frame.dir_length / n.length(),
+                tangent_cross: Some(n),
             });
         }
         if work.newton_iterations - first >= MAX_NEWTON_ITERATIONS as u64 {
@@ -505,12 +510,17 @@ fn solve_2x2(a: f64, b: f64, c: f64, e: f64, p: f64, q: f64) -> Option<(f64, f64
     Some(((m11 * g0 - m01 * g1) / det_m, (m00 * g1 - m01 * g0) / det_m))
 }
 
-/// The unit normal at a root: ∂S/∂u × ∂S/∂v by [`BezierPatch::eval_derivatives`] where it is well above
-/// rounding (the threshold of [`BezierPatch::normal`]: 64ε·diagonal²), else
-/// [`BezierPatch::normal`], which takes the limit from the interior (poles).
+/// The unit normal at a root: ∂S/∂u × ∂S/∂v (the root's [`NewtonRoot::tangent_cross`], else
+/// by [`BezierPatch::eval_derivatives`] at (u, v)) where it is well above rounding (the
+/// threshold of [`BezierPatch::normal`]: 64ε·diagonal²), else [`BezierPatch::normal`], which
+/// takes the limit from the interior (poles). The cross product of Newton's last iterate is
+/// taken at the unclamped parameters, at most [`PARAM_SLACK`] from (u, v): the same normal
+/// up to ~1e-7 of its turn across the patch, and the normal at the reported point.
 fn normal_at_root(patch: &BezierPatch, tolerance: &NewtonTolerance, root: &NewtonRoot) -> DVec3 {
-    let d = patch.eval_derivatives(root.u, root.v);
-    let n = d.du.cross(d.dv);
+    let n = root.tangent_cross.unwrap_or_else(|| {
+        let d = patch.eval_derivatives(root.u, root.v);
+        d.du.cross(d.dv)
+    });
     let len = n.length();
     let tiny = 64.0 * f64::EPSILON * tolerance.diagonal * tolerance.diagonal;
     if len > tiny && len.is_finite() {
@@ -678,6 +688,48 @@ mod tests {
         assert!(solve_2x2(0.0, 0.0, 0.0, 0.0, 1.0, 1.0).is_none());
         let (x, y) = solve_2x2(1.0, 1.0, 1.0, 1.0, 2.0, 2.0).unwrap();
         assert!((x - 1.0).abs() < 1e-9 && (y - 1.0).abs() < 1e-9);
+    }
+
+    /// The normal of a hit comes from Newton's last evaluation: the same as evaluating the
+    /// patch again at the root, bit for bit inside the patch (where (u, v) are not clamped),
+    /// not the normal of an earlier iterate (which would differ by the last step, ~1e-6).
+    #[test]
+    fn hit_normal_is_that_of_the_last_iterate() {
+        let patch = BezierPatch::from_fn(3, 3, |i, j| {
+            let (x, y) = (j as f64 / 3.0, i as f64 / 3.0);
+            DVec3::new(x, y, 1.0 - (x * x + 2.0 * y * y) / 2.0 + 0.3 * x * y)
+        });
+        let tol = NewtonTolerance::new(&patch, 1e-9);
+        let mut rng = crate::test_util::Rng::new(5);
+        let mut checked = 0;
+        for _ in 0..200 {
+            let (u, v) = (rng.next_f64(), rng.next_f64());
+            let target = patch.eval(u, v);
+            let origin = target + DVec3::new(0.5, -0.3, 2.0) + 0.2 * rng.unit_vector();
+            let frame = RayFrame::new(&Ray::new(origin, target - origin)).unwrap();
+            let mut work = Work::default();
+            let start = ((u + 0.05).min(1.0), (v - 0.05).max(0.0));
+            let region = ParamRegion::WHOLE;
+            let Some(root) = refine_anywhere(&patch, &frame, &tol, start, &region, &mut work)
+            else {
+                continue;
+            };
+            assert!(root.tangent_cross.is_some());
+            let evaluated = NewtonRoot {
+                tangent_cross: None,
+                ..root
+            };
+            let (a, b) = (
+                hit_from_root(&patch, &tol, &root),
+                hit_from_root(&patch, &tol, &evaluated),
+            );
+            // Unclamped parameters inside the patch: the same evaluation.
+            if (0.0..=1.0).contains(&root.u) && (0.0..=1.0).contains(&root.v) {
+                assert_eq!(a, b);
+                checked += 1;
+            }
+        }
+        assert!(checked > 150, "only {checked} roots");
     }
 
     #[test]
