@@ -197,7 +197,47 @@ impl BezierPatch {
     }
 
     /// S(u, v) with its first and second partial derivatives.
+    ///
+    /// Bicubic patches are summed in the explicit Bernstein basis, as by
+    /// [`Self::eval_derivatives`] (whose S, ∂S/∂u and ∂S/∂v this returns bit for bit); the
+    /// second-derivative weights d²Bⱼ³/dt² = 6(Bⱼ₋₂¹ − 2Bⱼ₋₁¹ + Bⱼ¹) carry ≤ 3 roundings, on the
+    /// Σ|d²Bⱼ³| ≤ 4m(m − 1) scale of de Casteljau's second differences.
     pub fn eval_second_derivatives(&self, u: f64, v: f64) -> PatchDerivatives {
+        if self.degree_u == 3 && self.degree_v == 3 {
+            return self.eval_second_derivatives_bicubic(u, v);
+        }
+        self.eval_second_derivatives_de_casteljau(u, v)
+    }
+
+    #[inline]
+    fn eval_second_derivatives_bicubic(&self, u: f64, v: f64) -> PatchDerivatives {
+        let ((bu, du), d2u) = (cubic_basis(u), cubic_second_derivative_basis(u));
+        let ((bv, dv), d2v) = (cubic_basis(v), cubic_second_derivative_basis(v));
+        let mut d = PatchDerivatives {
+            point: DVec3::ZERO,
+            du: DVec3::ZERO,
+            dv: DVec3::ZERO,
+            duu: DVec3::ZERO,
+            duv: DVec3::ZERO,
+            dvv: DVec3::ZERO,
+        };
+        for (i, line) in self.points.chunks_exact(4).enumerate().take(4) {
+            let sum =
+                |w: [f64; 4]| w[0] * line[0] + w[1] * line[1] + w[2] * line[2] + w[3] * line[3];
+            let (value, slope, curvature) = (sum(bu), sum(du), sum(d2u));
+            // The order of `eval_derivatives_bicubic`, so that S, Sᵤ, Sᵥ agree bit for bit.
+            d.point += bv[i] * value;
+            d.dv += dv[i] * value;
+            d.du += bv[i] * slope;
+            d.duu += bv[i] * curvature;
+            d.duv += dv[i] * slope;
+            d.dvv += d2v[i] * value;
+        }
+        d
+    }
+
+    /// [`Self::eval_second_derivatives`] by de Casteljau, for any degree.
+    pub fn eval_second_derivatives_de_casteljau(&self, u: f64, v: f64) -> PatchDerivatives {
         let n = self.degree_v;
         let mut value = [DVec3::ZERO; MAX_DEGREE + 1];
         let mut slope = [DVec3::ZERO; MAX_DEGREE + 1];
@@ -602,6 +642,14 @@ fn cubic_basis(t: f64) -> ([f64; 4], [f64; 4]) {
     )
 }
 
+/// The second derivatives of the cubic Bernstein polynomials,
+/// d²Bᵢ³/dt² = 6(Bᵢ₋₂¹ − 2Bᵢ₋₁¹ + Bᵢ¹) = (6s, 6(t − 2s), 6(s − 2t), 6t) with s = 1 − t.
+#[inline]
+fn cubic_second_derivative_basis(t: f64) -> [f64; 4] {
+    let s = 1.0 - t;
+    [6.0 * s, 6.0 * (t - 2.0 * s), 6.0 * (s - 2.0 * t), 6.0 * t]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -708,6 +756,12 @@ mod tests {
             let b = patch.eval_derivatives_de_casteljau(u, v);
             assert!((a.point - b.point).length() < 1e-13);
             assert!((a.du - b.du).length() < 1e-12 && (a.dv - b.dv).length() < 1e-12);
+            let a2 = patch.eval_second_derivatives(u, v);
+            let b2 = patch.eval_second_derivatives_de_casteljau(u, v);
+            assert_eq!((a2.point, a2.du, a2.dv), (a.point, a.du, a.dv));
+            for (x, y) in [(a2.duu, b2.duu), (a2.duv, b2.duv), (a2.dvv, b2.dvv)] {
+                assert!((x - y).length() < 1e-11, "{x} vs {y}");
+            }
         }
     }
 
@@ -947,7 +1001,7 @@ mod tests {
             prop_assert!((p.eval(u, v) - p.eval_vu(u, v)).length() <= 2.0 * b);
             prop_assert!((p.eval(u, v) - by_definition(&p, u, v)).length() <= 2.0 * b + 1e-14);
             let d = p.eval_derivatives_de_casteljau(u, v);
-            let d2 = p.eval_second_derivatives(u, v);
+            let d2 = p.eval_second_derivatives_de_casteljau(u, v);
             prop_assert_eq!((d.point, d.du, d.dv), (d2.point, d2.du, d2.dv));
             // The bicubic fast path agrees within both evaluations' bounds.
             let fast = p.eval_derivatives(u, v);
@@ -955,6 +1009,16 @@ mod tests {
             prop_assert!((fast.point - d.point).length() <= 2.0 * b + 1e-14);
             prop_assert!((fast.du - d.du).length() <= 2.0 * e_du + 1e-14);
             prop_assert!((fast.dv - d.dv).length() <= 2.0 * e_dv + 1e-14);
+            // And for the second derivatives: the same first ones bit for bit, second ones
+            // within twice the bound of a second difference (four values of error ≤ b each)
+            // scaled by the degree factor m(m − 1), mn or n(n − 1).
+            let fast2 = p.eval_second_derivatives(u, v);
+            prop_assert_eq!((fast.point, fast.du, fast.dv), (fast2.point, fast2.du, fast2.dv));
+            let (m, n) = (p.degree_u() as f64, p.degree_v() as f64);
+            let e2 = |factor: f64| 2.0 * 4.0 * factor * b + 1e-13;
+            prop_assert!((fast2.duu - d2.duu).length() <= e2(m * (m - 1.0)));
+            prop_assert!((fast2.duv - d2.duv).length() <= e2(m * n));
+            prop_assert!((fast2.dvv - d2.dvv).length() <= e2(n * (n - 1.0)));
         }
 
         #[test]
