@@ -137,7 +137,13 @@ fn render_tile(
         for x in x0..x1 {
             // A per-pixel toroidal shift of the R₂ sequence: low discrepancy within the
             // pixel, no correlation between pixels. Sample index u32::MAX is reserved for it.
-            let shift = Sampler::new(x, y, u32::MAX, options.seed).next_2d();
+            // The pixel's Cranley–Patterson shift of the R2 sequence; one centred sample
+            // needs none.
+            let shift = if spp == 1 {
+                DVec2::ZERO
+            } else {
+                Sampler::new(x, y, u32::MAX, options.seed).next_2d()
+            };
             let mut sum = Color::ZERO;
             let mut camera_work = Work::default();
             let mut camera_rays = 0u64;

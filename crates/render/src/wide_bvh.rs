@@ -12,7 +12,7 @@
 //! direction components below ε_f32 in magnitude replaced by ±ε_f32 — so the conservative
 //! padding argument of `accel.rs` carries over unchanged.
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use obvhs::bvh2::Bvh2;
 
 /// Children per node.
@@ -55,30 +55,28 @@ impl Node {
         self.count[lane] = count;
     }
 
-    /// Per child, whether the ray meets its box within [0, t_max], and the distance at
-    /// which it enters it (clamped to 0).
+    /// Per child, whether the ray meets its box within [0, t_max] (bit k of the mask), and
+    /// the distance at which it enters it (clamped to 0). Four lanes in glam's SSE2
+    /// `Vec4`: `max`/`min` are `maxps`/`minps`, i.e. `a > b ? a : b` and `a < b ? a : b`,
+    /// the same selections as scalar code (no operand is NaN: see [`BoxRay::new`]).
     #[inline(always)]
-    fn entry_distances(&self, ray: &BoxRay, t_max: f32) -> ([bool; WIDTH], [f32; WIDTH]) {
-        let mut near = [0.0f32; WIDTH];
-        let mut far = [t_max; WIDTH];
+    fn entry_distances(&self, ray: &BoxRay, t_max: f32) -> (u32, [f32; WIDTH]) {
+        let mut near = Vec4::ZERO;
+        let mut far = Vec4::splat(t_max);
         for axis in 0..3 {
             let (near_planes, far_planes) = if ray.negative[axis] {
-                (&self.max[axis], &self.min[axis])
+                (self.max[axis], self.min[axis])
             } else {
-                (&self.min[axis], &self.max[axis])
+                (self.min[axis], self.max[axis])
             };
-            for k in 0..WIDTH {
-                let t0 = (near_planes[k] - ray.origin[axis]) * ray.inv_dir[axis];
-                let t1 = (far_planes[k] - ray.origin[axis]) * ray.inv_dir[axis];
-                near[k] = if t0 > near[k] { t0 } else { near[k] };
-                far[k] = if t1 < far[k] { t1 } else { far[k] };
-            }
+            let origin = Vec4::splat(ray.origin[axis]);
+            let inv_dir = Vec4::splat(ray.inv_dir[axis]);
+            let t0 = (Vec4::from_array(near_planes) - origin) * inv_dir;
+            let t1 = (Vec4::from_array(far_planes) - origin) * inv_dir;
+            near = t0.max(near);
+            far = t1.min(far);
         }
-        let mut hit = [false; WIDTH];
-        for k in 0..WIDTH {
-            hit[k] = near[k] <= far[k];
-        }
-        (hit, near)
+        (near.cmple(far).bitmask(), near.to_array())
     }
 }
 
@@ -280,16 +278,17 @@ impl WideBvh {
             // popped next. Usually one or two are entered: insertion beats a sorting network.
             let mut entered = [0usize; WIDTH];
             let mut count = 0;
-            for k in 0..WIDTH {
-                if hit[k] {
-                    let mut at = count;
-                    while at > 0 && entry_t[entered[at - 1]] < entry_t[k] {
-                        entered[at] = entered[at - 1];
-                        at -= 1;
-                    }
-                    entered[at] = k;
-                    count += 1;
+            let mut lanes = hit;
+            while lanes != 0 {
+                let k = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                let mut at = count;
+                while at > 0 && entry_t[entered[at - 1]] < entry_t[k] {
+                    entered[at] = entered[at - 1];
+                    at -= 1;
                 }
+                entered[at] = k;
+                count += 1;
             }
             for &k in &entered[..count] {
                 stack.push(Entry {
@@ -336,7 +335,7 @@ mod tests {
         let mut node = Node::EMPTY;
         node.set_child(0, b, 0, 1);
         let (hit, t) = node.entry_distances(ray, t_max);
-        hit[0].then_some(t[0])
+        (hit & 1 != 0).then_some(t[0])
     }
 
     fn presets() -> Vec<(&'static str, BvhBuildParams)> {
