@@ -157,6 +157,7 @@ impl BezierPatch {
     /// `newton::NewtonTolerance::eval_error`: a basis value Bⱼ³ or dBⱼ³/du carries ≤ 5
     /// roundings, a product of two ≤ 11, and the 16-term sum adds 15, against the 3(m + n) + 2
     /// = 20 levels of de Casteljau, on the same Σ|dBⱼ³| ≤ 2m scale.
+    #[inline]
     pub fn eval_derivatives(&self, u: f64, v: f64) -> PatchPoint {
         if self.degree_u == 3 && self.degree_v == 3 {
             return self.eval_derivatives_bicubic(u, v);

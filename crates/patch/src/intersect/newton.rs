@@ -314,6 +314,7 @@ pub fn refine_twin(
     refine_deflated(patch, frame, tolerance, start, region, Some(q), work)?.accepted(frame)
 }
 
+#[inline(always)]
 fn refine_deflated(
     patch: &BezierPatch,
     frame: &RayFrame,
