@@ -525,10 +525,11 @@ impl Accel {
                 boxes.push(to_bvh_aabb(intersector.sub_patch_bounds(level, k), pad));
             }
         }
-        // Two sub-patches per leaf: 7 % more instructions per ray than one, but the BVH of
-        // the teapot's 8 192 leaves takes 556 instead of 864 KiB, so that geometry and BVH
-        // stay under 1 MB.
-        let bvh = build_bvh(&boxes, 2);
+        // One sub-patch per leaf. With obvhs's binary nodes that cost 864 instead of 556 KiB
+        // for the teapot's 8 192 leaves, so two shared a leaf to stay under 1 MB; the 4-wide
+        // nodes take 556 KiB at one per leaf, and 4 % fewer instructions per ray (callgrind,
+        // 256×192 bench view: 2 991 -> 2 865).
+        let bvh = build_bvh(&boxes, 1);
         let sub_patches = reorder(&sub_patches, &bvh.primitive_indices);
         let geometry_bytes = patches
             .intersectors
