@@ -842,6 +842,26 @@ mod tests {
         assert!(hits > 1000, "{hits} hits");
     }
 
+    /// Issue 6's memory target: the fastest exact method holds the teapot in at most 1 MB
+    /// of geometry and acceleration structure.
+    #[test]
+    fn subdivision_holds_the_teapot_in_a_megabyte() {
+        let object = Object {
+            name: "teapot".into(),
+            patches: patchtrace_patch::test_util::load_asset("teapot"),
+            material: 0,
+            flip_normals: false,
+        };
+        let accel = Accel::build(
+            std::slice::from_ref(&object),
+            &AccelOptions::default(),
+            10.0,
+        );
+        let bytes = accel.geometry_bytes() + accel.bvh_bytes();
+        assert!(bytes <= 1_000_000, "{bytes} bytes");
+        assert_eq!(accel.primitive_count(), 32 << 8);
+    }
+
     #[test]
     fn piece_domains_map_to_the_patch() {
         assert_eq!(Domain::WHOLE.to_patch(0.3, 0.7), (0.3, 0.7));
