@@ -121,12 +121,13 @@ impl RayFrame {
             return None;
         }
         let len2 = ray.dir.length_squared();
-        let dir_length = len2.sqrt();
-        let unit = ray.dir / dir_length;
-        if !unit.is_finite() || !len2.is_normal() {
-            // Subnormal or overflowing ‖d‖²: no reliable frame.
+        if !len2.is_normal() {
+            // Subnormal or overflowing ‖d‖²: no reliable frame. (A normal ‖d‖² also makes
+            // d/‖d‖ finite: every |dᵢ| ≤ ‖d‖.)
             return None;
         }
+        let dir_length = len2.sqrt();
+        let unit = ray.dir / dir_length;
         let (n1, n2) = orthonormal_basis(unit);
         Some(Self {
             origin: ray.origin,

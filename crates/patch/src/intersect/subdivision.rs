@@ -566,7 +566,28 @@ impl SubdivisionIntersector {
     ) -> Option<newton::NewtonRoot> {
         let level = level.min(self.depth);
         let side = 1u32 << level;
-        self.traverse_from(frame, (level, index % side, index / side), any_hit, work)
+        let (iu, iv) = (index % side, index / side);
+        if level == self.depth {
+            // The renderer's case: straight to the leaf, without the traversal's set-up.
+            return self.leaf(frame, iu, iv, any_hit, work);
+        }
+        self.traverse_from(frame, (level, iu, iv), any_hit, work)
+    }
+
+    /// The root on leaf (iu, iv) ([`Self::leaf_start`], then [`Self::leaf_root`]), counted
+    /// as one node visited.
+    #[inline]
+    fn leaf(
+        &self,
+        frame: &RayFrame,
+        iu: u32,
+        iv: u32,
+        any_hit: bool,
+        work: &mut Work,
+    ) -> Option<newton::NewtonRoot> {
+        work.nodes_visited += 1;
+        let (_, s, t) = self.leaf_start(frame, iu, iv)?;
+        self.leaf_root(frame, iu, iv, (s, t), any_hit, work)
     }
 
     /// The hit record of a root found by [`Self::intersect_sub_patch`].
@@ -600,11 +621,10 @@ impl SubdivisionIntersector {
         any_hit: bool,
         work: &mut Work,
     ) -> Option<newton::NewtonRoot> {
-        work.nodes_visited += 1;
         if level == self.depth {
-            let (_, s, t) = self.leaf_start(&frame, iu, iv)?;
-            return self.leaf_root(&frame, iu, iv, (s, t), any_hit, work);
+            return self.leaf(frame, iu, iv, any_hit, work);
         }
+        work.nodes_visited += 1;
         let t_near = slab(
             self.node_box(level, iu, iv),
             &frame,
@@ -654,7 +674,7 @@ impl SubdivisionIntersector {
                     self.leaf_start(&frame.with_t_max(t_max), iu, iv)
                         .map(|(t, s, r)| (t, (s, r)))
                 } else {
-                    slab(self.node_box(level, iu, iv), &frame, frame.t_min, t_max)
+                    slab(self.node_box(level, iu, iv), frame, frame.t_min, t_max)
                         .map(|t| (t, (0.5, 0.5)))
                 };
                 if let Some((t, start)) = entry {
