@@ -357,6 +357,15 @@ fn round_up_f32(t: f64) -> f32 {
     if f64::from(y) < t { y.next_up() } else { y }
 }
 
+/// The most primitives for which the BVH gets obvhs's very slow preset (full SAH
+/// reinsertion). Callgrind, 256×192 bench view, instructions per camera ray against the
+/// medium preset: subdivision 2 865 → 2 776 (8 192 sub-patches, build 33 ms), clipping
+/// 6 199 → 6 131; the teapot's 64×64 tessellation (261 632 triangles) would gain 1.5 % for a
+/// build of 1.1 s instead of 0.34 s, and the 42 624 sub-patches of the 10 656-patch grid of
+/// `patchtrace bench --scaling` would take 0.85 instead of 0.40 s, so larger scenes keep the
+/// medium preset.
+const THOROUGH_BUILD_LIMIT: usize = 1 << 15;
+
 /// obvhs's medium preset with at most `max_prims_per_leaf` primitives per leaf. The preset
 /// collapses up to 8 into a leaf, whose primitives are then all tested without their own
 /// boxes: that pays for cheap triangles, not for our costlier primitives, and not even for
@@ -365,11 +374,21 @@ fn round_up_f32(t: f64) -> f32 {
 /// 9 967 / 7 370 / 6 575, tessellation 2 005 / 1 725 / 1 752. Best of 3 renders at
 /// 1024×768, 2 threads, Mrays/s at 8 → 1: subdivision 2.94 → 3.73, clipping 1.72 → 2.29,
 /// tessellation 4.56 → 5.73.
+///
+/// Scenes of at most [`THOROUGH_BUILD_LIMIT`] primitives get the very slow preset's
+/// reinsertion passes instead.
 fn build_bvh(boxes: &[obvhs::aabb::Aabb], max_prims_per_leaf: u32) -> Bvh2 {
     let mut time = Duration::ZERO;
+    let preset = if boxes.len() <= THOROUGH_BUILD_LIMIT {
+        BvhBuildParams::very_slow_build()
+    } else {
+        BvhBuildParams::medium_build()
+    };
     let params = BvhBuildParams {
         max_prims_per_leaf,
-        ..BvhBuildParams::medium_build()
+        // Pre-splitting applies to triangles given as triangles, not to our boxes.
+        pre_split: false,
+        ..preset
     };
     build_bvh2(boxes, params, &mut time)
 }
