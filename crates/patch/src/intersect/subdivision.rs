@@ -154,9 +154,35 @@ fn next_f32_toward_neg_inf(f: f32) -> f32 {
     f32::from_bits(if f > 0.0 { bits - 1 } else { bits + 1 })
 }
 
+/// Whether all of `d` lie more than r beyond 0, compared squared as d² > r²·len2 (d are
+/// projections onto a normal of squared length len2).
+#[inline(always)]
+fn beyond(d: [f64; 4], len2: f64, r2: f64) -> bool {
+    let (lo, hi) = min_max(d);
+    (lo > 0.0 && lo * lo > r2 * len2) || (hi < 0.0 && hi * hi > r2 * len2)
+}
+
+/// Whether every corner (x[c], y[c]) lies more than r beyond the line through the trace
+/// (0, 0) normal to the edge or diagonal from corner a to corner b.
+#[inline(always)]
+fn separated_by_edge(x: &[f64; 4], y: &[f64; 4], a: usize, b: usize, r2: f64) -> bool {
+    let (nx, ny) = (y[a] - y[b], x[b] - x[a]);
+    let len2 = nx * nx + ny * ny;
+    if len2.is_nan() || len2 == 0.0 {
+        return false;
+    }
+    let d = [
+        nx * x[0] + ny * y[0],
+        nx * x[1] + ny * y[1],
+        nx * x[2] + ny * y[2],
+        nx * x[3] + ny * y[3],
+    ];
+    beyond(d, len2, r2)
+}
+
 /// The smallest and largest of four values, NaN ignored (as `f64::min` and `f64::max` do,
 /// but in one compare each).
-#[inline]
+#[inline(always)]
 fn min_max(d: [f64; 4]) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for x in d {
@@ -355,13 +381,7 @@ impl SubdivisionIntersector {
             frame.n1.dot(w[2]),
             frame.n1.dot(w[3]),
         ];
-        // Whether all of `d` lies more than r beyond 0, compared squared as d² > r²·len2
-        // (d are projections onto a normal of squared length len2).
-        let beyond = |d: [f64; 4], len2: f64| {
-            let (lo, hi) = min_max(d);
-            (lo > 0.0 && lo * lo > r2 * len2) || (hi < 0.0 && hi * hi > r2 * len2)
-        };
-        if beyond(x, 1.0) {
+        if beyond(x, 1.0, r2) {
             return None;
         }
         let y = [
@@ -370,25 +390,10 @@ impl SubdivisionIntersector {
             frame.n2.dot(w[2]),
             frame.n2.dot(w[3]),
         ];
-        if beyond(y, 1.0) {
+        if beyond(y, 1.0, r2) {
             return None;
         }
-        // Whether every corner lies more than r beyond the line through the trace normal to
-        // the edge or diagonal from corner a to corner b.
-        let separated = |a: usize, b: usize| {
-            let (nx, ny) = (y[a] - y[b], x[b] - x[a]);
-            let len2 = nx * nx + ny * ny;
-            if len2.is_nan() || len2 == 0.0 {
-                return false;
-            }
-            let d = [
-                nx * x[0] + ny * y[0],
-                nx * x[1] + ny * y[1],
-                nx * x[2] + ny * y[2],
-                nx * x[3] + ny * y[3],
-            ];
-            beyond(d, len2)
-        };
+        let separated = |a, b| separated_by_edge(&x, &y, a, b, r2);
         if separated(0, 1)
             || separated(1, 3)
             || separated(3, 2)
