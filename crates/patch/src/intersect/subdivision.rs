@@ -632,7 +632,7 @@ impl SubdivisionIntersector {
         work.nodes_visited += 1;
         let t_near = slab(
             self.node_box(level, iu, iv),
-            &frame,
+            frame,
             frame.t_min,
             frame.t_max,
         )?;
