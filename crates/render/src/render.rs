@@ -137,8 +137,7 @@ fn render_tile(
         for x in x0..x1 {
             // A per-pixel toroidal shift of the R₂ sequence: low discrepancy within the
             // pixel, no correlation between pixels. Sample index u32::MAX is reserved for it.
-            // The pixel's Cranley–Patterson shift of the R2 sequence; one centred sample
-            // needs none.
+            // One centred sample needs none.
             let shift = if spp == 1 {
                 DVec2::ZERO
             } else {
