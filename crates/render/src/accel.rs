@@ -652,12 +652,11 @@ impl Accel {
         self.primitive_count
     }
 
-    /// The f32 ray of the box tests and its f32 t_max (rounded up), or `None` for a ray
-    /// that can hit nothing.
+    /// The f32 ray of the box tests and its f32 t_max (rounded up), for a ray that
+    /// [`Ray::is_valid`] accepts (checked once per ray by `RayFrame::new` or
+    /// `WatertightRay::new`, which come first); `None` if its origin or direction
+    /// overflows f32.
     fn box_ray(ray: &Ray) -> Option<(BoxRay, f32)> {
-        if !ray.is_valid() {
-            return None;
-        }
         let box_ray = BoxRay::new(ray.origin.as_vec3(), ray.dir.as_vec3())?;
         let t_max = if ray.t_max.is_finite() {
             round_up_f32(ray.t_max)
@@ -669,16 +668,12 @@ impl Accel {
 
     /// The closest hit with t ∈ [ray.t_min, ray.t_max].
     pub fn intersect(&self, ray: &Ray, work: &mut Work) -> Option<SurfaceHit> {
-        let (box_ray, box_t_max) = Self::box_ray(ray)?;
         match &self.primitives {
-            Primitives::Subdivision(set) => {
-                Self::intersect_exact(&self.bvh, set, ray, &box_ray, box_t_max, work)
-            }
-            Primitives::Clipping(set) => {
-                Self::intersect_exact(&self.bvh, set, ray, &box_ray, box_t_max, work)
-            }
+            Primitives::Subdivision(set) => Self::intersect_exact(&self.bvh, set, ray, work),
+            Primitives::Clipping(set) => Self::intersect_exact(&self.bvh, set, ray, work),
             Primitives::Triangles(set) => {
                 let wt = WatertightRay::new(ray)?;
+                let (box_ray, box_t_max) = Self::box_ray(ray)?;
                 let mut best: Option<(usize, TriangleHit)> = None;
                 let mut t_max = ray.t_max;
                 self.bvh.traverse(&box_ray, box_t_max, |slot| {
@@ -707,14 +702,13 @@ impl Accel {
         bvh: &WideBvh,
         set: &P,
         ray: &Ray,
-        box_ray: &BoxRay,
-        box_t_max: f32,
         work: &mut Work,
     ) -> Option<SurfaceHit> {
         let frame = RayFrame::new(ray)?;
+        let (box_ray, box_t_max) = Self::box_ray(ray)?;
         let mut best = None;
         let mut t_max = ray.t_max;
-        bvh.traverse(box_ray, box_t_max, |slot| {
+        bvh.traverse(&box_ray, box_t_max, |slot| {
             match set.find(slot, &frame.with_t_max(t_max), false, work) {
                 // The intersectors honour [t_min, t_max]; the traversal does not know t_min.
                 Some(found) if P::t(&found) >= ray.t_min && P::t(&found) <= t_max => {
@@ -729,18 +723,14 @@ impl Accel {
     }
 
     /// Whether `ray` hits any primitive of an exact method (any-hit traversal).
-    fn hits_exact<P: ExactPrimitives>(
-        &self,
-        set: &P,
-        ray: &Ray,
-        box_ray: &BoxRay,
-        box_t_max: f32,
-        work: &mut Work,
-    ) -> bool {
+    fn hits_exact<P: ExactPrimitives>(&self, set: &P, ray: &Ray, work: &mut Work) -> bool {
         let Some(frame) = RayFrame::new(ray) else {
             return false;
         };
-        self.bvh.traverse(box_ray, box_t_max, |slot| {
+        let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
+            return false;
+        };
+        self.bvh.traverse(&box_ray, box_t_max, |slot| {
             if set.find(slot, &frame, true, work).is_some() {
                 Visit::Stop
             } else {
@@ -751,14 +741,14 @@ impl Accel {
 
     /// Whether anything is hit with t ∈ [ray.t_min, ray.t_max] (shadow rays).
     pub fn intersect_p(&self, ray: &Ray, work: &mut Work) -> bool {
-        let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
-            return false;
-        };
         match &self.primitives {
-            Primitives::Subdivision(set) => self.hits_exact(set, ray, &box_ray, box_t_max, work),
-            Primitives::Clipping(set) => self.hits_exact(set, ray, &box_ray, box_t_max, work),
+            Primitives::Subdivision(set) => self.hits_exact(set, ray, work),
+            Primitives::Clipping(set) => self.hits_exact(set, ray, work),
             Primitives::Triangles(set) => {
                 let Some(wt) = WatertightRay::new(ray) else {
+                    return false;
+                };
+                let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
                     return false;
                 };
                 self.bvh.traverse(&box_ray, box_t_max, |slot| {
