@@ -18,9 +18,11 @@ use obvhs::bvh2::Bvh2;
 /// Children per node.
 const WIDTH: usize = 4;
 
-/// Traversal stack entries kept on the call stack. A ray of the teapot's 64×64 tessellation
-/// (tree depth 17–24) rarely holds more than 20; deeper stacks spill to the heap.
-const INLINE_STACK: usize = 48;
+/// Traversal stack entries kept on the call stack; deeper stacks spill to the heap. No ray
+/// of `scenes/teapot.toml` (shaded, `--quick`) held more than 24 entries with the 64×64
+/// tessellation (tree depth 24), nor 16 with subdivision. Zeroing them is per-ray work:
+/// 48 entries cost 14 more instructions per ray than 32.
+const INLINE_STACK: usize = 32;
 
 /// One node: the boxes of its children, lane k for child k.
 #[derive(Clone, Copy, Debug, PartialEq)]
