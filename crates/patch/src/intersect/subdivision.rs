@@ -469,12 +469,8 @@ impl SubdivisionIntersector {
     ) -> Option<newton::NewtonRoot> {
         let h = 1.0 / (1u32 << self.depth) as f64;
         let (u0, v0) = (iu as f64 * h, iv as f64 * h);
-        let region = ParamRegion::around(u0, u0 + h, v0, v0 + h, LEAF_MARGIN);
-        let cone = self.normal_cones[iv as usize * (1usize << self.depth) + iu as usize];
-        let axis = DVec3::new(cone[0] as f64, cone[1] as f64, cone[2] as f64);
-        let across = axis.dot(frame.t_axis).abs() * frame.dir_length;
-        // No normal of the region is perpendicular to the ray: it crosses the region once.
-        let single_crossing = across > cone[3] as f64;
+        let region = self.leaf_region(iu, iv);
+        let single_crossing = self.crossed_once(frame, iu, iv);
         // Where the ray crosses the region once, the root Newton converges to from the
         // estimate is the region's only one: if it lies outside the patch or the interval
         // (a ray leaving its own surface converges back to its origin; a ray grazing a flat
@@ -493,12 +489,10 @@ impl SubdivisionIntersector {
                 })?,
         };
         // Occlusion needs a root, not the nearest one.
-        // (NaN at a pole, where the cross product vanishes, counts as nearly tangent.)
-        let cos = root.cos_incidence.abs();
-        let creases_possible = !self.exact_cones && (cos.is_nan() || cos < MIN_TWIN_COS);
-        if any_hit || single_crossing && !creases_possible {
+        if any_hit || single_crossing && !self.creases_possible(&root) {
             return Some(root);
         }
+        let cos = root.cos_incidence.abs();
         // Roots closer than the tolerance are the same root.
         let before = frame.with_t_max(root.t - (self.tolerance.residual + 1e-12 * root.t.abs()));
         let wide = ParamRegion::around(u0, u0 + h, v0, v0 + h, 2.0 * LEAF_MARGIN);
@@ -528,6 +522,32 @@ impl SubdivisionIntersector {
                 )
             })
             .or(Some(root))
+    }
+
+    /// Leaf (iu, iv) grown by [`LEAF_MARGIN`]: where Newton started on the leaf may go.
+    #[inline]
+    fn leaf_region(&self, iu: u32, iv: u32) -> ParamRegion {
+        let h = 1.0 / (1u32 << self.depth) as f64;
+        let (u0, v0) = (iu as f64 * h, iv as f64 * h);
+        ParamRegion::around(u0, u0 + h, v0, v0 + h, LEAF_MARGIN)
+    }
+
+    /// Whether the ray crosses the region of leaf (iu, iv) at most once: no normal of its
+    /// cone is perpendicular to the ray.
+    #[inline]
+    fn crossed_once(&self, frame: &RayFrame, iu: u32, iv: u32) -> bool {
+        let cone = self.normal_cones[iv as usize * (1usize << self.depth) + iu as usize];
+        let axis = DVec3::new(cone[0] as f64, cone[1] as f64, cone[2] as f64);
+        axis.dot(frame.t_axis).abs() * frame.dir_length > cone[3] as f64
+    }
+
+    /// Whether a crease the sampled normal cones miss may hide a second crossing near
+    /// `root`: the ray is nearly tangent there (|cos θ| < [`MIN_TWIN_COS`], or NaN at a pole,
+    /// where the cross product vanishes) on a patch whose cones are not exact.
+    #[inline]
+    fn creases_possible(&self, root: &newton::NewtonRoot) -> bool {
+        let cos = root.cos_incidence.abs();
+        !self.exact_cones && (cos.is_nan() || cos < MIN_TWIN_COS)
     }
 
     /// The number of sub-patches at quadtree level `level` (clamped to the depth): 4^level.
@@ -569,11 +589,38 @@ impl SubdivisionIntersector {
         any_hit: bool,
         work: &mut Work,
     ) -> Option<newton::NewtonRoot> {
+        self.intersect_sub_patch_after(frame, level, index, None, any_hit, work)
+    }
+
+    /// [`Self::intersect_sub_patch`] for a closest-hit search that has already found `known`
+    /// on this patch, at t = the frame's t_max: a leaf whose Newton region holds that root
+    /// and which the ray crosses only once there (by the leaf's normal cone, the rule of
+    /// `leaf_root`; not where the root is nearly tangent) has no other root, and is skipped
+    /// without a test. The ray through a root near a leaf edge reaches the neighbouring leaf
+    /// too, whose Newton would converge to the same root again. `known` is used on leaves
+    /// (`level` at the tree's depth) only.
+    #[inline]
+    pub fn intersect_sub_patch_after(
+        &self,
+        frame: &RayFrame,
+        level: u32,
+        index: u32,
+        known: Option<&newton::NewtonRoot>,
+        any_hit: bool,
+        work: &mut Work,
+    ) -> Option<newton::NewtonRoot> {
         let level = level.min(self.depth);
         let side = 1u32 << level;
         let (iu, iv) = (index % side, index / side);
         if level == self.depth {
             // The renderer's case: straight to the leaf, without the traversal's set-up.
+            if let Some(root) = known
+                && self.leaf_region(iu, iv).contains(root.u, root.v)
+                && self.crossed_once(frame, iu, iv)
+                && !self.creases_possible(root)
+            {
+                return None;
+            }
             return self.leaf(frame, iu, iv, any_hit, work);
         }
         self.traverse_from(frame, (level, iu, iv), any_hit, work)
@@ -959,6 +1006,56 @@ mod tests {
                 assert!(hit, "level {level}: {ray:?} escapes the blob");
             }
         }
+    }
+
+    /// Leaves skipped after a known root (`intersect_sub_patch_after`) change no closest
+    /// root on the teapot, and save Newton evaluations (rays through roots near leaf edges
+    /// reach the neighbouring leaves).
+    #[test]
+    fn known_roots_skip_leaves_without_changing_the_closest_root() {
+        let teapot = crate::test_util::load_asset("teapot");
+        let bounds = crate::test_util::model_bounds(&teapot);
+        let rays = crate::test_util::random_rays(&bounds, 1000, 13);
+        let (mut plain, mut skipping) = (Work::default(), Work::default());
+        let mut hits = 0;
+        for patch in &teapot {
+            let s = SubdivisionIntersector::new(patch, DEFAULT_TOLERANCE);
+            let level = s.depth();
+            for ray in &rays {
+                let frame = RayFrame::new(ray).unwrap();
+                let expected = closest_over_sub_patches(&s, &frame, level, &mut plain);
+                let mut best: Option<newton::NewtonRoot> = None;
+                for k in 0..s.sub_patch_count(level) {
+                    let f = frame.with_t_max(best.map_or(frame.t_max, |b| b.t));
+                    if let Some(root) = s.intersect_sub_patch_after(
+                        &f,
+                        level,
+                        k,
+                        best.as_ref(),
+                        false,
+                        &mut skipping,
+                    ) {
+                        best = Some(root);
+                    }
+                }
+                match (expected, best) {
+                    (None, None) => {}
+                    (Some(a), Some(b)) => {
+                        assert!((a.t - b.t).abs() <= 1e-9 * (1.0 + a.t), "{a:?} vs {b:?}");
+                        hits += 1;
+                    }
+                    _ => panic!("{expected:?} vs {best:?} for {ray:?}"),
+                }
+            }
+        }
+        assert!(hits > 800, "only {hits} hits");
+        // Measured: 5 212 against 6 017 evaluations of S; at least 5 % fewer.
+        assert!(
+            20 * skipping.newton_iterations < 19 * plain.newton_iterations,
+            "{} vs {}",
+            skipping.newton_iterations,
+            plain.newton_iterations
+        );
     }
 
     /// A flat bilinear patch (the renderer's ground) has exact normal cones: rays grazing
