@@ -180,6 +180,26 @@ fn separated_by_edge(x: &[f64; 4], y: &[f64; 4], a: usize, b: usize, r2: f64) ->
     beyond(d, len2, r2)
 }
 
+/// Whether the trace (0, 0) lies strictly inside the triangle of corners (0, 1, 3) or
+/// (0, 3, 2) of a leaf's projected corners (x[c], y[c]), and so in their hull, which no line
+/// separates from it. The trace is left of the edge a → b where x_a·y_b − y_a·x_b > 0. Near an
+/// edge, where the signs may round either way, the trace is far closer than the leaf radius
+/// to the hull, so no edge test with margin r would separate it either.
+#[inline(always)]
+fn trace_in_corner_triangles(x: &[f64; 4], y: &[f64; 4]) -> bool {
+    let cross = |a: usize, b: usize| x[a] * y[b] - y[a] * x[b];
+    let (c01, c13, c32, c20, c03) = (
+        cross(0, 1),
+        cross(1, 3),
+        cross(3, 2),
+        cross(2, 0),
+        cross(0, 3),
+    );
+    let same_sign =
+        |a: f64, b: f64, c: f64| (a > 0.0 && b > 0.0 && c > 0.0) || (a < 0.0 && b < 0.0 && c < 0.0);
+    same_sign(c01, c13, -c03) || same_sign(c03, c32, c20)
+}
+
 /// The smallest and largest of four values, NaN ignored (as `f64::min` and `f64::max` do,
 /// but in one compare each).
 #[inline(always)]
@@ -393,7 +413,10 @@ impl SubdivisionIntersector {
         if beyond(y, 1.0, r2) {
             return None;
         }
-        let separated = |a, b| separated_by_edge(&x, &y, a, b, r2);
+        // A trace in the hull needs no edge tests: they can only fail (as they do for most
+        // leaves they reach, those the ray crosses).
+        let in_hull = trace_in_corner_triangles(&x, &y);
+        let separated = |a, b| !in_hull && separated_by_edge(&x, &y, a, b, r2);
         if separated(0, 1)
             || separated(1, 3)
             || separated(3, 2)
@@ -1006,6 +1029,30 @@ mod tests {
                 assert!(hit, "level {level}: {ray:?} escapes the blob");
             }
         }
+    }
+
+    /// The shortcut of `leaf_start`: a trace inside a corner triangle is never separated
+    /// from the corners by an edge test, at any margin; and the shortcut does fire.
+    #[test]
+    fn traces_in_corner_triangles_are_never_separated() {
+        let mut rng = crate::test_util::Rng::new(3);
+        let mut inside = 0;
+        for _ in 0..20_000 {
+            let mut coordinate = || 4.0 * rng.next_f64() - 2.0;
+            let x = [coordinate(), coordinate(), coordinate(), coordinate()];
+            let y = [coordinate(), coordinate(), coordinate(), coordinate()];
+            if !trace_in_corner_triangles(&x, &y) {
+                continue;
+            }
+            inside += 1;
+            for r2 in [0.0, 1e-12, 1e-3] {
+                for (a, b) in [(0, 1), (1, 3), (3, 2), (2, 0), (0, 3), (1, 2)] {
+                    assert!(!separated_by_edge(&x, &y, a, b, r2), "{x:?} {y:?} {a} {b}");
+                }
+                assert!(!beyond(x, 1.0, r2) && !beyond(y, 1.0, r2));
+            }
+        }
+        assert!(inside > 2000, "only {inside} traces inside");
     }
 
     /// Leaves skipped after a known root (`intersect_sub_patch_after`) change no closest
