@@ -388,13 +388,10 @@ impl SubdivisionIntersector {
         // origin; x and y are their distances to the ray's two planes (`RayFrame::project`).
         // Coordinates are computed only as far as the tests need them: half the leaves a ray
         // reaches under the renderer's BVH are rejected by x or y alone.
-        let corner = |c: usize| widen(self.corners[c]) - frame.origin;
-        let w = [
-            corner(k),
-            corner(k + 1),
-            corner(k + row),
-            corner(k + row + 1),
-        ];
+        // One bounds check for the four corners.
+        let quad = self.corners.get(k..k + row + 2)?;
+        let corner = |c: usize| widen(quad[c]) - frame.origin;
+        let w = [corner(0), corner(1), corner(row), corner(row + 1)];
         let x = [
             frame.n1.dot(w[0]),
             frame.n1.dot(w[1]),
