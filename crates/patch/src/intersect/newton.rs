@@ -464,7 +464,8 @@ impl Residual {
         let f1 = frame.n1.dot(w);
         let f2 = frame.n2.dot(w);
         let norm = (f1 * f1 + f2 * f2).sqrt();
-        norm.is_finite().then_some(Self { d, f1, f2, norm })
+        // A square root is ≥ 0 or NaN: finite exactly when below ∞ (one compare).
+        (norm < f64::INFINITY).then_some(Self { d, f1, f2, norm })
     }
 }
 
@@ -491,7 +492,8 @@ impl NewtonRoot {
 /// which is finite and close to the minimum-norm solution. `None` if J is zero.
 fn solve_2x2(a: f64, b: f64, c: f64, e: f64, p: f64, q: f64) -> Option<(f64, f64)> {
     let norm2 = a * a + b * b + c * c + e * e;
-    if !(norm2.is_finite() && norm2 > 0.0) {
+    // A sum of squares is ≥ 0 or NaN: finite and positive exactly when in (0, ∞).
+    if !(norm2 > 0.0 && norm2 < f64::INFINITY) {
         return None;
     }
     let det = a * e - b * c;
