@@ -340,6 +340,8 @@ fn refine_deflated(
     };
     let (mut u, mut v) = region.clamp(u0, v0);
     let mut current = evaluate(u, v, work)?;
+    // The merit of `current`, kept rather than recomputed (a hypot when deflating).
+    let mut current_merit = merit(&current, u, v);
     let mut stalled = 0;
     loop {
         if current.norm <= threshold {
@@ -383,11 +385,12 @@ fn refine_deflated(
         // Backtracking: near a fold (where the ray grazes the surface) the full step can
         // overshoot to the far side of the fold; halve it until the residual decreases.
         let mut lambda = 1.0;
-        let (next_u, next_v, next) = loop {
+        let (next_u, next_v, next, next_merit) = loop {
             let (cu, cv) = region.clamp(u + lambda * du, v + lambda * dv);
             let candidate = evaluate(cu, cv, work)?;
-            if merit(&candidate, cu, cv) < merit(&current, u, v) {
-                break (cu, cv, candidate);
+            let candidate_merit = merit(&candidate, cu, cv);
+            if candidate_merit < current_merit {
+                break (cu, cv, candidate, candidate_merit);
             }
             lambda *= 0.5;
             if lambda < MIN_DAMPING
@@ -400,7 +403,7 @@ fn refine_deflated(
         };
         // Near a simple root the residual falls quadratically; failing to halve it three
         // times running means a near miss, not a root.
-        if merit(&next, next_u, next_v) > 0.5 * merit(&current, u, v) {
+        if next_merit > 0.5 * current_merit {
             stalled += 1;
             if stalled == STALL_LIMIT {
                 return None;
@@ -408,7 +411,7 @@ fn refine_deflated(
         } else {
             stalled = 0;
         }
-        (u, v, current) = (next_u, next_v, next);
+        (u, v, current, current_merit) = (next_u, next_v, next, next_merit);
     }
 }
 
