@@ -730,12 +730,8 @@ impl Accel {
         let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
             return false;
         };
-        self.bvh.traverse(&box_ray, box_t_max, |slot| {
-            if set.find(slot, &frame, true, work).is_some() {
-                Visit::Stop
-            } else {
-                Visit::Miss
-            }
+        self.bvh.traverse_any(&box_ray, box_t_max, |slot| {
+            set.find(slot, &frame, true, work).is_some()
         })
     }
 
@@ -751,14 +747,10 @@ impl Accel {
                 let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
                     return false;
                 };
-                self.bvh.traverse(&box_ray, box_t_max, |slot| {
+                self.bvh.traverse_any(&box_ray, box_t_max, |slot| {
                     work.triangles_tested += 1;
                     let c = widen(&set.corners[slot]);
-                    if wt.intersect(c[0], c[1], c[2]).is_some() {
-                        Visit::Stop
-                    } else {
-                        Visit::Miss
-                    }
+                    wt.intersect(c[0], c[1], c[2]).is_some()
                 })
             }
         }

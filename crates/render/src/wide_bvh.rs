@@ -133,6 +133,18 @@ struct Entry {
     t: f32,
 }
 
+/// The indices of the set bits of `mask`, lowest first.
+#[inline(always)]
+fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let k = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            k
+        })
+    })
+}
+
 /// The 4-wide BVH over primitive slots `0..n` (the slots of the `Bvh2` it was made from).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct WideBvh {
@@ -239,6 +251,48 @@ impl WideBvh {
 
     pub fn node_count(&self) -> usize {
         self.nodes.len()
+    }
+
+    /// Whether `test` accepts a primitive slot whose leaf box the ray enters within
+    /// [0, t_max] (any-hit queries: shadow and occlusion rays). Children are visited in
+    /// lane order, not by distance: with no closest hit to find, the order only decides
+    /// how soon an occluder turns up.
+    #[inline]
+    pub fn traverse_any(
+        &self,
+        ray: &BoxRay,
+        t_max: f32,
+        mut test: impl FnMut(usize) -> bool,
+    ) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let mut stack = Stack::new();
+        stack.push(Entry {
+            first: 0,
+            count: 0,
+            t: 0.0,
+        });
+        while let Some(entry) = stack.pop() {
+            if entry.count > 0 {
+                for slot in entry.first..entry.first + entry.count {
+                    if test(slot as usize) {
+                        return true;
+                    }
+                }
+                continue;
+            }
+            let node = &self.nodes[entry.first as usize];
+            let (hit, _) = node.entry_distances(ray, t_max);
+            for k in bits(hit) {
+                stack.push(Entry {
+                    first: node.first[k],
+                    count: node.count[k],
+                    t: 0.0,
+                });
+            }
+        }
+        false
     }
 
     /// Visits the primitive slots whose leaf boxes the ray enters within [0, t_max], leaves
@@ -357,7 +411,7 @@ mod tests {
     }
 
     fn build(boxes: &[Aabb], params: BvhBuildParams) -> (WideBvh, Vec<u32>) {
-        let bvh = build_bvh2(boxes, params, &mut Duration::ZERO);
+        let bvh = build_bvh2(boxes, params, &mut Duration::default());
         (WideBvh::from_bvh2(&bvh), bvh.primitive_indices.clone())
     }
 
@@ -456,6 +510,28 @@ mod tests {
         );
     }
 
+    /// The any-hit traversal finds an accepted primitive exactly when one exists, over
+    /// every build preset.
+    #[test]
+    fn any_hit_finds_a_box_the_ray_enters() {
+        let boxes = random_boxes(700, 8);
+        for (name, params) in presets() {
+            let (bvh, order) = build(&boxes, params);
+            let mut found = 0;
+            for ray in rays(400, 21) {
+                for t_max in [2.0, f32::INFINITY] {
+                    let hit = bvh.traverse_any(&ray, t_max, |slot| {
+                        brute_entry(&ray, &boxes[order[slot] as usize], t_max).is_some()
+                    });
+                    let expected = boxes.iter().any(|b| brute_entry(&ray, b, t_max).is_some());
+                    assert_eq!(hit, expected, "{name}, t_max {t_max}, {ray:?}");
+                    found += usize::from(hit);
+                }
+            }
+            assert!(found > 50 && found < 750, "{name}: {found}");
+        }
+    }
+
     #[test]
     fn stop_ends_the_traversal() {
         let boxes = random_boxes(500, 4);
@@ -494,7 +570,7 @@ mod tests {
         let empty = WideBvh::from_bvh2(&build_bvh2(
             &[] as &[Aabb],
             BvhBuildParams::medium_build(),
-            &mut Duration::ZERO,
+            &mut Duration::default(),
         ));
         let ray = BoxRay::new(Vec3::ZERO, Vec3::X).unwrap();
         assert!(!empty.traverse(&ray, f32::INFINITY, |_| Visit::Stop));
