@@ -141,9 +141,12 @@ impl Domain {
 /// under the BVH (4^level pieces per patch, fewer for large scenes: see [`sub_patch_level`]).
 /// Clipping converges in fewer iterations on a smaller, flatter piece, and the BVH culls
 /// pieces a ray misses at f32 box cost. Callgrind, 256×192 view of
-/// `scenes/bench-teapot.toml`: 18 173 instructions per ray at level 0 (whole patches),
-/// 11 728 at 1, 9 963 at 2 (264 KiB), 9 821 at 3 (1 MiB).
-const CLIPPING_LEVEL: u32 = 2;
+/// `scenes/bench-teapot.toml`, with obvhs's binary traversal: 18 173 instructions per ray
+/// at level 0 (whole patches), 11 728 at 1, 9 963 at 2 (264 KiB), 9 821 at 3 (1 MiB); with
+/// the 4-wide BVH, whose traversal is cheaper per piece: 6 058 at 2 (310 KiB), 5 699 at 3
+/// (1.2 MiB), 5 430 at 4 (4.9 MiB). Level 3: best of 6 alternating renders at 1 thread,
+/// 1.66 → 1.89 Mrays/s against level 2.
+const CLIPPING_LEVEL: u32 = 3;
 
 /// Triangles from `tessellate_uniform`, stored per triangle (corners, normals, uvs inline)
 /// so that a leaf test touches one cache line of positions.
