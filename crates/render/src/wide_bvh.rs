@@ -309,15 +309,12 @@ impl WideBvh {
             return false;
         }
         let mut stack = Stack::new();
-        stack.push(Entry {
+        let mut entry = Entry {
             first: 0,
             count: 0,
             t: f32::NEG_INFINITY,
-        });
-        while let Some(entry) = stack.pop() {
-            if entry.t > t_max {
-                continue;
-            }
+        };
+        loop {
             if entry.count > 0 {
                 for slot in entry.first..entry.first + entry.count {
                     match visit(slot as usize) {
@@ -326,35 +323,53 @@ impl WideBvh {
                         Visit::Stop => return true,
                     }
                 }
-                continue;
-            }
-            let node = &self.nodes[entry.first as usize];
-            let (hit, entry_t) = node.entry_distances(ray, t_max);
-            // Gather the children the ray enters, farthest first, so that the nearest is
-            // popped next. Usually one or two are entered: insertion beats a sorting network.
-            let mut entered = [0usize; WIDTH];
-            let mut count = 0;
-            let mut lanes = hit;
-            while lanes != 0 {
-                let k = lanes.trailing_zeros() as usize;
-                lanes &= lanes - 1;
-                let mut at = count;
-                while at > 0 && entry_t[entered[at - 1]] < entry_t[k] {
-                    entered[at] = entered[at - 1];
-                    at -= 1;
+            } else {
+                let node = &self.nodes[entry.first as usize];
+                let (hit, entry_t) = node.entry_distances(ray, t_max);
+                // The children the ray enters, farthest first. Usually one or two are
+                // entered: insertion beats a sorting network.
+                let mut entered = [0usize; WIDTH];
+                let mut count = 0;
+                for k in bits(hit) {
+                    let mut at = count;
+                    while at > 0 && entry_t[entered[at - 1]] < entry_t[k] {
+                        entered[at] = entered[at - 1];
+                        at -= 1;
+                    }
+                    entered[at] = k;
+                    count += 1;
                 }
-                entered[at] = k;
-                count += 1;
+                if count > 0 {
+                    // The others wait on the stack; the nearest is visited next, without
+                    // a round trip through it.
+                    for &k in &entered[..count - 1] {
+                        stack.push(Entry {
+                            first: node.first[k],
+                            count: node.count[k],
+                            t: entry_t[k],
+                        });
+                    }
+                    let k = entered[count - 1];
+                    entry = Entry {
+                        first: node.first[k],
+                        count: node.count[k],
+                        t: entry_t[k],
+                    };
+                    continue;
+                }
             }
-            for &k in &entered[..count] {
-                stack.push(Entry {
-                    first: node.first[k],
-                    count: node.count[k],
-                    t: entry_t[k],
-                });
+            // The nearest waiting child not beyond the nearest hit so far.
+            loop {
+                match stack.pop() {
+                    None => return false,
+                    Some(next) if next.t > t_max => {}
+                    Some(next) => {
+                        entry = next;
+                        break;
+                    }
+                }
             }
         }
-        false
     }
 }
 
