@@ -268,31 +268,40 @@ impl WideBvh {
             return false;
         }
         let mut stack = Stack::new();
-        stack.push(Entry {
-            first: 0,
-            count: 0,
-            t: 0.0,
-        });
-        while let Some(entry) = stack.pop() {
+        let mut entry = Entry::default();
+        loop {
             if entry.count > 0 {
                 for slot in entry.first..entry.first + entry.count {
                     if test(slot as usize) {
                         return true;
                     }
                 }
-                continue;
+            } else {
+                let node = &self.nodes[entry.first as usize];
+                let (hit, _) = node.entry_distances(ray, t_max);
+                if hit != 0 {
+                    // The last lane entered is visited next, the others wait.
+                    let last = 31 - hit.leading_zeros() as usize;
+                    for k in bits(hit & !(1 << last)) {
+                        stack.push(Entry {
+                            first: node.first[k],
+                            count: node.count[k],
+                            t: 0.0,
+                        });
+                    }
+                    entry = Entry {
+                        first: node.first[last],
+                        count: node.count[last],
+                        t: 0.0,
+                    };
+                    continue;
+                }
             }
-            let node = &self.nodes[entry.first as usize];
-            let (hit, _) = node.entry_distances(ray, t_max);
-            for k in bits(hit) {
-                stack.push(Entry {
-                    first: node.first[k],
-                    count: node.count[k],
-                    t: 0.0,
-                });
+            match stack.pop() {
+                Some(next) => entry = next,
+                None => return false,
             }
         }
-        false
     }
 
     /// Visits the primitive slots whose leaf boxes the ray enters within [0, t_max], leaves
