@@ -1,6 +1,7 @@
 //! The film: the rendered pixels of the image (or of its crop window) and their AOVs.
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::material::Color;
 
@@ -58,6 +59,12 @@ impl Film {
         height: u32,
     ) -> Self {
         let n = width as usize * height as usize;
+        // Filled in parallel: first touching ~60 bytes per pixel (47 MB at 1024×768) took
+        // 13–22 ms on one thread, a sixth of a 2-thread render of the teapot's depth.
+        let mut color = Vec::with_capacity(n);
+        color.par_extend(rayon::iter::repeat_n(DVec3::ZERO, n));
+        let mut aov = Vec::with_capacity(n);
+        aov.par_extend(rayon::iter::repeat_n(Aov::default(), n));
         Self {
             full_width,
             full_height,
@@ -65,8 +72,8 @@ impl Film {
             y0,
             width,
             height,
-            color: vec![DVec3::ZERO; n],
-            aov: vec![Aov::default(); n],
+            color,
+            aov,
         }
     }
 

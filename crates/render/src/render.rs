@@ -76,15 +76,9 @@ pub fn render(scene: &Scene, accel: &Accel, options: &RenderOptions) -> (Film, R
         depth_range: ((distance - radius).max(0.0), distance + radius),
     };
 
-    let mut tiles = Vec::new();
-    for ty in (wy0..wy1).step_by(TILE as usize) {
-        for tx in (wx0..wx1).step_by(TILE as usize) {
-            tiles.push([tx, (tx + TILE).min(wx1), ty, (ty + TILE).min(wy1)]);
-        }
-    }
+    let tile_count = (wx1 - wx0).div_ceil(TILE) as u64 * (wy1 - wy0).div_ceil(TILE) as u64;
     let bar = if options.progress {
-        let bar =
-            ProgressBar::with_draw_target(Some(tiles.len() as u64), ProgressDrawTarget::stderr());
+        let bar = ProgressBar::with_draw_target(Some(tile_count), ProgressDrawTarget::stderr());
         if let Ok(style) = ProgressStyle::with_template(
             "{spinner} rendering [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
         ) {
@@ -95,27 +89,49 @@ pub fn render(scene: &Scene, accel: &Accel, options: &RenderOptions) -> (Film, R
         ProgressBar::hidden()
     };
     let exposure = scene.exposure.exp2();
-    let results: Vec<(Vec<(Color, Aov)>, RenderCounters)> = tiles
-        .par_iter()
-        .map(|tile| {
-            let r = render_tile(&ctx, options, *tile, exposure);
-            bar.inc(1);
-            r
+    // Bands of TILE rows are contiguous in the film: each band's tiles render in parallel
+    // and the band copies them into its own rows, so no thread waits on a serial assembly
+    // of the image (which took 10–20 ms of a 100 ms render at 1024×768).
+    let width = (wx1 - wx0) as usize;
+    let band_len = width * TILE as usize;
+    let band_counters: Vec<RenderCounters> = film
+        .color
+        .par_chunks_mut(band_len)
+        .zip(film.aov.par_chunks_mut(band_len))
+        .enumerate()
+        .map(|(band, (colors, aovs))| {
+            let ty = wy0 + band as u32 * TILE;
+            let tiles: Vec<[u32; 4]> = (wx0..wx1)
+                .step_by(TILE as usize)
+                .map(|tx| [tx, (tx + TILE).min(wx1), ty, (ty + TILE).min(wy1)])
+                .collect();
+            let results: Vec<(Vec<(Color, Aov)>, RenderCounters)> = tiles
+                .par_iter()
+                .map(|tile| {
+                    let r = render_tile(&ctx, options, *tile, exposure);
+                    bar.inc(1);
+                    r
+                })
+                .collect();
+            let mut counters = RenderCounters::default();
+            for (tile, (pixels, c)) in tiles.iter().zip(results) {
+                counters += c;
+                let mut k = 0;
+                for y in tile[2]..tile[3] {
+                    for x in tile[0]..tile[1] {
+                        let i = (y - ty) as usize * width + (x - wx0) as usize;
+                        (colors[i], aovs[i]) = pixels[k];
+                        k += 1;
+                    }
+                }
+            }
+            counters
         })
         .collect();
     bar.finish_and_clear();
-
     let mut counters = RenderCounters::default();
-    for (tile, (pixels, c)) in tiles.iter().zip(results) {
+    for c in band_counters {
         counters += c;
-        let mut k = 0;
-        for y in tile[2]..tile[3] {
-            for x in tile[0]..tile[1] {
-                let i = film.index(x - wx0, y - wy0);
-                (film.color[i], film.aov[i]) = pixels[k];
-                k += 1;
-            }
-        }
     }
     if options.integrator == IntegratorKind::Cost {
         colour_cost(&mut film);
