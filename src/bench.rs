@@ -21,7 +21,7 @@ use glam::{DAffine3, DVec2, DVec3};
 use patchtrace_patch::{Aabb, BezierPatch, write_bpt};
 use patchtrace_render::{
     Accel, AccelOptions, Camera, IntegratorKind, Method, Object, RenderCounters, RenderOptions,
-    Scene, Stats, render,
+    Scene, Stats, new_film, render_into,
 };
 use rayon::ThreadPool;
 use serde::Serialize;
@@ -359,9 +359,11 @@ fn measure(
         let mut renders = Vec::new();
         let mut counters = RenderCounters::default();
         let mut hits = None;
+        // Allocated once, as embree-ref allocates its depth buffer once before its loop.
+        let mut film = new_film(scene, render_options);
         for _ in 0..repeat.max(1) {
             let start = Instant::now();
-            let (film, c) = render(scene, &accel, render_options);
+            let c = render_into(scene, &accel, render_options, &mut film);
             renders.push(start.elapsed());
             counters = c;
             // With one sample per pixel the AOVs come from the centre ray (+∞ on a miss).

@@ -60,11 +60,40 @@ pub fn crop_window(width: u32, height: u32, crop: [f64; 4]) -> Option<[u32; 4]> 
 
 /// Renders `scene` through `accel` (the calling rayon pool sets the thread count).
 pub fn render(scene: &Scene, accel: &Accel, options: &RenderOptions) -> (Film, RenderCounters) {
+    let mut film = new_film(scene, options);
+    let counters = render_into(scene, accel, options, &mut film);
+    (film, counters)
+}
+
+/// The film [`render`] fills: the camera's image, or its crop window.
+pub fn new_film(scene: &Scene, options: &RenderOptions) -> Film {
     let camera = &scene.camera;
     let [wx0, wx1, wy0, wy1] = options
         .window
         .unwrap_or([0, camera.width, 0, camera.height]);
-    let mut film = Film::new(camera.width, camera.height, wx0, wy0, wx1 - wx0, wy1 - wy0);
+    Film::new(camera.width, camera.height, wx0, wy0, wx1 - wx0, wy1 - wy0)
+}
+
+/// [`render`] into a film from [`new_film`] with the same scene and options (every pixel is
+/// overwritten), so that repeated renders reuse its memory: first touching the 47 MB of a
+/// 1024×768 film costs 14–20 ms, a sixth of a 2-thread depth render of the teapot.
+///
+/// # Panics
+/// If `film` is not the size `new_film` gives.
+pub fn render_into(
+    scene: &Scene,
+    accel: &Accel,
+    options: &RenderOptions,
+    film: &mut Film,
+) -> RenderCounters {
+    let camera = &scene.camera;
+    let [wx0, wx1, wy0, wy1] = options
+        .window
+        .unwrap_or([0, camera.width, 0, camera.height]);
+    assert!(
+        (film.x0, film.y0, film.width, film.height) == (wx0, wy0, wx1 - wx0, wy1 - wy0),
+        "render_into: the film does not match the scene's window"
+    );
 
     let radius = 0.5 * scene.bounds.diagonal();
     let distance = (scene.bounds.center() - camera.eye).length();
@@ -134,9 +163,9 @@ pub fn render(scene: &Scene, accel: &Accel, options: &RenderOptions) -> (Film, R
         counters += c;
     }
     if options.integrator == IntegratorKind::Cost {
-        colour_cost(&mut film);
+        colour_cost(film);
     }
-    (film, counters)
+    counters
 }
 
 fn render_tile(

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use glam::{DVec2, DVec3};
 use patchtrace_render::{
     Accel, AccelOptions, Color, Film, IntegratorKind, Material, Method, RenderOptions, Scene, Sky,
-    render, write_image,
+    new_film, render, render_into, write_image,
 };
 
 fn assets() -> PathBuf {
@@ -239,6 +239,34 @@ fn image_is_identical_for_any_thread_count() {
             assert_eq!(bits(&renders[0]), bits(r), "{method:?}");
             assert_eq!(renders[0].aov, r.aov, "{method:?}");
         }
+    }
+}
+
+/// A film rendered into again (as `patchtrace bench` does) holds exactly a fresh render:
+/// every pixel of the window, partial bands of tiles included, is overwritten.
+#[test]
+fn render_into_overwrites_every_pixel() {
+    let s = teapot_scene(1);
+    let accel = Accel::build(&s.objects, &AccelOptions::default(), 10.0);
+    for window in [None, Some([5, 41, 3, 34])] {
+        let options = |integrator| RenderOptions {
+            integrator,
+            window,
+            aovs: true,
+            ..Default::default()
+        };
+        let mut film = new_film(&s, &options(IntegratorKind::Normals));
+        render_into(&s, &accel, &options(IntegratorKind::Normals), &mut film);
+        let normals = film.clone();
+        // Garbage where a pixel left alone would show.
+        film.color.fill(Color::splat(-7.0));
+        for a in &mut film.aov {
+            (a.depth, a.id, a.cost) = (-7.0, -7.0, -7.0);
+        }
+        render_into(&s, &accel, &options(IntegratorKind::Depth), &mut film);
+        let fresh = render(&s, &accel, &options(IntegratorKind::Depth)).0;
+        assert_eq!(film, fresh, "{window:?}");
+        assert_ne!(film.color, normals.color, "{window:?}");
     }
 }
 
