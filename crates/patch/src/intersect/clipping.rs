@@ -22,6 +22,16 @@
 //! finished by Newton's method on the original patch ([`super::newton::refine`]); a region
 //! below the tolerance is accepted even if Newton fails there.
 //!
+//! **Early handover.** A region on which the distance patch provably vanishes at most once
+//! (the cones of its two partial derivatives hold no parallel pair: Sederberg, Meyers, "Loop
+//! detection in surface patch intersections", CAGD 1988) is handed to Newton from its centre
+//! at once, whatever its size; if Newton converges inside the region, that root is the
+//! region's only one and the region is done, otherwise clipping goes on as before. Most
+//! transversal hits on small patches (such as the renderer's 64 pieces per teapot patch) then
+//! take no clip at all: on the 256×192 view of `scenes/bench-teapot.toml` the render loop
+//! went from 5 606 to 3 593 instructions per camera ray (callgrind), and the accuracy
+//! battery's errors fell (teapot p99.9 7.6e-10 → 1.1e-11, see [`EARLY_POLISH`]).
+//!
 //! **Rounding.** The hull test is made conservative: every distance is widened by a bound
 //! on its rounding error (projection: γ₆·‖P − o‖; each de Casteljau restriction in place:
 //! γ₆ₖ times the largest distance, for a curve of degree k, accumulated over the clips of
@@ -30,8 +40,9 @@
 //! shared with a neighbouring patch, which keeps closed models watertight.
 //!
 //! **Accuracy** (tests/accuracy.rs, 100 000 random rays per model against the f64 oracle):
-//! relative t error median 4e-13, 99.9th percentile ≤ 1.1e-9, max ≤ 6.5e-9 on the teapot,
-//! teacup and teaspoon, no hit/miss disagreement; zero misses from inside the closed blob.
+//! relative t error median ≤ 1.4e-13, 99.9th percentile ≤ 1.4e-11, max ≤ 1.5e-10 on the
+//! teapot, teacup and teaspoon, no hit/miss disagreement; zero misses from inside the closed
+//! blob.
 //!
 //! **Work.** No allocation per ray for patches of up to 64 control points (degree 7 × 7):
 //! the nets live in stack arrays filled by the projection, the region stack is created only
@@ -50,8 +61,9 @@ use crate::{Aabb, BezierPatch, PatchHit, PatchIntersector, Ray, Work, gamma};
 /// split when a clip removes less than about 20 %).
 pub const STALL_FRACTION: f64 = 0.8;
 
-/// The most clips one call may do. On the tea set a call takes about 4 clips on average
-/// (quadratic convergence near a transversal root), and no call of the accuracy battery
+/// The most clips one call may do. On the tea set's accuracy battery a ray takes about 5
+/// clips over all the patches it meets (quadratic convergence near a transversal root, and
+/// most regions handed to Newton early), and no call of the battery
 /// reaches the cap; a ray tangent to the surface converges only linearly (each halving costs
 /// a split and a few clips), and a ray lying in a flat patch has a whole curve of roots; the
 /// cap bounds both.
@@ -68,6 +80,15 @@ const STACK_CAPACITY: usize = 32;
 /// converges to up to 1e-6 of the patch size, so a second, nearer root in the same region
 /// (only possible for a ray within 1e-6 of a silhouette) costs at most that in t.
 pub const NEWTON_START: f64 = 1e-6;
+
+/// The residual Newton must reach after an early handover, relative to the requested one.
+/// A region finished at [`NEWTON_START`] starts Newton within 1e-6 of the root, and the first
+/// step lands within about (1e-6)² of the patch size, a thousandth of the tolerance 1e-9; an
+/// early handover starts far from the root and would stop at the first iterate below the
+/// tolerance, so it is asked for that thousandth (about one more step at quadratic
+/// convergence) to keep its roots as accurate. Newton's threshold never goes below four
+/// times the rounding floor, so this stays reachable.
+pub const EARLY_POLISH: f64 = 1e-3;
 
 /// Padding of each clipped parameter interval (in the region's local [0, 1]): the hull–axis
 /// crossing x = xⱼ + (xₖ − xⱼ)·s/(s − r) is computed with a relative error of about 4ε;
@@ -88,6 +109,8 @@ thread_local! {
 pub struct ClippingIntersector {
     patch: BezierPatch,
     tolerance: NewtonTolerance,
+    /// `tolerance` with its residual scaled by [`EARLY_POLISH`], for the early handover.
+    early: NewtonTolerance,
     bounds: Aabb,
     diagonal: f64,
 }
@@ -133,6 +156,10 @@ impl Region {
             Dir::U => self.u1 - self.u0,
             Dir::V => self.v1 - self.v0,
         }
+    }
+
+    fn contains(&self, u: f64, v: f64) -> bool {
+        u >= self.u0 && u <= self.u1 && v >= self.v0 && v <= self.v1
     }
 
     fn centre(&self) -> (f64, f64) {
@@ -238,9 +265,12 @@ impl ClippingIntersector {
         let slack = tolerance.residual
             + newton::PARAM_SLACK * degree * diagonal
             + tolerance.eval_error.max_element();
+        let mut early = tolerance;
+        early.residual *= EARLY_POLISH;
         Self {
             patch: patch.clone(),
             tolerance,
+            early,
             bounds: net.padded(slack),
             diagonal,
         }
@@ -382,6 +412,7 @@ impl ClippingIntersector {
         let mut stalled = [false; 2];
         let mut next_dir = if m > 0 { Dir::U } else { Dir::V };
         let mut newton_tried = false;
+        let mut single_tried = false;
         let mut clips = 0u64;
         work.nodes_visited += 1;
 
@@ -396,6 +427,32 @@ impl ClippingIntersector {
                 }
                 let e = b.extent();
                 let size = e.x.max(e.y).max(e.z * dir_len);
+                if !single_tried && size > newton_start && single_root(cur, m, n, pad.xy) {
+                    // The region holds at most one root: where Newton from its centre
+                    // converges inside it, that root is the region's only one.
+                    single_tried = true;
+                    let (uc, vc) = region.centre();
+                    let bounded = frame.with_t_max(t_far);
+                    if let Some(r) = newton::refine(
+                        &self.patch,
+                        &bounded,
+                        &self.early,
+                        (uc, vc),
+                        &region.newton_bounds(),
+                        work,
+                    ) {
+                        if r.t < t_far || best.is_none() {
+                            t_far = r.t;
+                            best = Some(r);
+                            if any_hit {
+                                return best;
+                            }
+                        }
+                        if region.contains(r.u, r.v) {
+                            break 'step false;
+                        }
+                    }
+                }
                 if size <= newton_start && (!newton_tried || size <= accept) {
                     newton_tried = true;
                     let (uc, vc) = region.centre();
@@ -523,6 +580,7 @@ impl ClippingIntersector {
                     work.nodes_visited += 1;
                     stalled = [false; 2];
                     newton_tried = false;
+                    single_tried = false;
                 }
                 true
             };
@@ -544,6 +602,7 @@ impl ClippingIntersector {
                 pad = extracted_pad;
                 stalled = [false; 2];
                 newton_tried = false;
+                single_tried = false;
                 work.nodes_visited += 1;
                 break;
             }
@@ -689,6 +748,51 @@ fn keep_right(net: &mut [DVec3], start: usize, stride: usize, len: usize, t: f64
             net[i] = net[i].lerp(net[i + stride], t);
         }
     }
+}
+
+/// Whether the distance patch D of `net` (its x, y) vanishes at most once on the region: the
+/// cones of its partial derivatives contain no two parallel vectors (Sederberg, Meyers, "Loop
+/// detection in surface patch intersections", CAGD 1988). If D(p) = D(q) for p ≠ q, then
+/// 0 = ∫ (D_u Δu + D_v Δv) along the segment pq = Δu·a + Δv·b with a in the convex cone of
+/// D_u and b in that of D_v, so a ∥ b (or one of them is zero). D_u/m lies in the convex hull
+/// of the differences of consecutive points along u (likewise D_v/n), so in the disc of
+/// centre ā and radius r_a around their box; det(a, b) ≥ |det(ā, b̄)| − r_a‖b̄‖ − r_b‖ā‖ −
+/// r_a·r_b for every a, b of the two discs, and positivity excludes parallel pairs (and zero).
+/// The discs are widened by the rounding of the differences: 2·`pad` (the points' bound)
+/// plus a few ulps of their size.
+fn single_root(net: &[DVec3], m: usize, n: usize, pad: f64) -> bool {
+    if m == 0 || n == 0 {
+        return false;
+    }
+    let w = m + 1;
+    let disc = |lo: DVec2, hi: DVec2| {
+        let centre = 0.5 * (lo + hi);
+        let radius = 0.5 * (hi - lo).length();
+        let r = radius + 2.0 * pad + 4.0 * f64::EPSILON * (centre.length() + radius);
+        (centre, r)
+    };
+    let (mut lo, mut hi) = (DVec2::INFINITY, DVec2::NEG_INFINITY);
+    for i in 0..=n {
+        for j in 0..m {
+            let d = net[i * w + j + 1].truncate() - net[i * w + j].truncate();
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+    }
+    let (a, ra) = disc(lo, hi);
+    let (mut lo, mut hi) = (DVec2::INFINITY, DVec2::NEG_INFINITY);
+    for i in 0..n {
+        for j in 0..=m {
+            let d = net[(i + 1) * w + j].truncate() - net[i * w + j].truncate();
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+    }
+    let (b, rb) = disc(lo, hi);
+    let (la, lb) = (a.length(), b.length());
+    // The last term bounds the rounding of the determinant and of the slack (a few ulps of
+    // the products).
+    a.perp_dot(b).abs() - (ra * lb + rb * la + ra * rb) > 8.0 * f64::EPSILON * (la + ra) * (lb + rb)
 }
 
 /// Total length of the net's polygon legs along `dir`, in distance units (t scaled by ‖d‖).
@@ -1150,6 +1254,50 @@ mod tests {
             }
         }
         assert!(multiple > 1000);
+    }
+
+    #[test]
+    fn single_root_regions_hold_at_most_one_root() {
+        // Sub-regions of the wave, seen along x: wherever single_root holds, at most one of
+        // the (bisected) roots h(u) = z lies in the region's u interval.
+        let patch = wave();
+        let mut rng = Rng(11);
+        let (mut single, mut several) = (0, 0);
+        for _ in 0..4000 {
+            let z = rng.range(-0.45, 0.45);
+            let y = rng.range(0.0, 1.0);
+            let (ua, ub) = (rng.next(), rng.next());
+            let (u0, u1) = (ua.min(ub), ua.max(ub));
+            let v0 = rng.range(0.0, y);
+            let v1 = rng.range(y, 1.0);
+            let frame = RayFrame::new(&Ray::new(DVec3::new(-1.0, y, z), DVec3::X)).unwrap();
+            let mut net: Vec<DVec3> = patch.points().iter().map(|p| frame.project(*p)).collect();
+            restrict(&mut net, 3, 3, Dir::U, u0, u1);
+            restrict(&mut net, 3, 3, Dir::V, v0, v1);
+            let inside = wave_roots(z)
+                .into_iter()
+                .filter(|u| (u0..=u1).contains(u))
+                .count();
+            if single_root(&net, 3, 3, 0.0) {
+                single += 1;
+                assert!(inside <= 1, "z {z}, u in [{u0}, {u1}]: {inside} roots");
+            } else if inside > 1 {
+                several += 1;
+            }
+        }
+        // Neither answer is vacuous.
+        assert!(
+            single > 500 && several > 100,
+            "{single} single, {several} several"
+        );
+    }
+
+    #[test]
+    fn single_root_rejects_a_collapsed_edge() {
+        // At a pole the derivative across it vanishes, so no cone bound excludes zero.
+        let frame = RayFrame::new(&Ray::new(DVec3::new(0.1, 0.2, 5.0), -DVec3::Z)).unwrap();
+        let net: Vec<DVec3> = dome().points().iter().map(|p| frame.project(*p)).collect();
+        assert!(!single_root(&net, 3, 3, 0.0));
     }
 
     #[test]
