@@ -24,12 +24,14 @@
 //!
 //! **Early handover.** A region on which the distance patch provably vanishes at most once
 //! (the cones of its two partial derivatives hold no parallel pair: Sederberg, Meyers, "Loop
-//! detection in surface patch intersections", CAGD 1988) is handed to Newton from its centre
-//! at once, whatever its size; if Newton converges inside the region, that root is the
+//! detection in surface patch intersections", CAGD 1988) is handed to Newton
+//! at once, whatever its size, started where the affine model of D through the region's
+//! corners vanishes (skipped when that lies well outside the region: most likely a miss,
+//! which a clip rejects more cheaply); if Newton converges inside the region, that root is the
 //! region's only one and the region is done, otherwise clipping goes on as before. Most
 //! transversal hits on small patches (such as the renderer's 64 pieces per teapot patch) then
 //! take no clip at all: on the 256×192 view of `scenes/bench-teapot.toml` the render loop
-//! went from 5 606 to 3 593 instructions per camera ray (callgrind), and the accuracy
+//! went from 5 606 to 3 334 instructions per camera ray (callgrind), and the accuracy
 //! battery's errors fell (teapot p99.9 7.6e-10 → 1.1e-11, see [`EARLY_POLISH`]).
 //!
 //! **Rounding.** The hull test is made conservative: every distance is widened by a bound
@@ -86,8 +88,9 @@ pub const NEWTON_START: f64 = 1e-6;
 /// step lands within about (1e-6)² of the patch size, a thousandth of the tolerance 1e-9; an
 /// early handover starts far from the root and would stop at the first iterate below the
 /// tolerance, so it is asked for that thousandth (about one more step at quadratic
-/// convergence) to keep its roots as accurate. Newton's threshold never goes below four
-/// times the rounding floor, so this stays reachable.
+/// convergence) to keep its roots as accurate. The handover at [`NEWTON_START`] asks the
+/// same (it nearly always gets there in its first step anyway). Newton's threshold never
+/// goes below four times the rounding floor, so this stays reachable.
 pub const EARLY_POLISH: f64 = 1e-3;
 
 /// Padding of each clipped parameter interval (in the region's local [0, 1]): the hull–axis
@@ -109,7 +112,7 @@ thread_local! {
 pub struct ClippingIntersector {
     patch: BezierPatch,
     tolerance: NewtonTolerance,
-    /// `tolerance` with its residual scaled by [`EARLY_POLISH`], for the early handover.
+    /// `tolerance` with its residual scaled by [`EARLY_POLISH`], for Newton after clipping.
     early: NewtonTolerance,
     bounds: Aabb,
     diagonal: f64,
@@ -160,6 +163,14 @@ impl Region {
 
     fn contains(&self, u: f64, v: f64) -> bool {
         u >= self.u0 && u <= self.u1 && v >= self.v0 && v <= self.v1
+    }
+
+    /// The point of local coordinates (s, t) ∈ [0, 1]².
+    fn at(&self, (s, t): (f64, f64)) -> (f64, f64) {
+        (
+            self.u0 + s * (self.u1 - self.u0),
+            self.v0 + t * (self.v1 - self.v0),
+        )
     }
 
     fn centre(&self) -> (f64, f64) {
@@ -431,9 +442,13 @@ impl ClippingIntersector {
                     // The region holds at most one root: where Newton from its centre
                     // converges inside it, that root is the region's only one.
                     single_tried = true;
-                    let (uc, vc) = region.centre();
+                    let start = affine_root(cur, m, n);
+                    let (uc, vc) = region.at(start.unwrap_or((0.5, 0.5)));
                     let bounded = frame.with_t_max(t_far);
-                    if let Some(r) = newton::refine(
+                    if start.is_none() {
+                        // The model's root lies far outside: most likely a miss, which a
+                        // clip rejects for less than a failed Newton costs.
+                    } else if let Some(r) = newton::refine(
                         &self.patch,
                         &bounded,
                         &self.early,
@@ -460,7 +475,7 @@ impl ClippingIntersector {
                     if let Some(r) = newton::refine(
                         &self.patch,
                         &bounded,
-                        &self.tolerance,
+                        &self.early,
                         (uc, vc),
                         &region.newton_bounds(),
                         work,
@@ -793,6 +808,32 @@ fn single_root(net: &[DVec3], m: usize, n: usize, pad: f64) -> bool {
     // The last term bounds the rounding of the determinant and of the slack (a few ulps of
     // the products).
     a.perp_dot(b).abs() - (ra * lb + rb * la + ra * rb) > 8.0 * f64::EPSILON * (la + ra) * (lb + rb)
+}
+
+/// How far outside [0, 1]² (in local coordinates) the affine model's root may lie for an
+/// early handover to be tried; beyond it the ray most likely misses the region (or meets it
+/// at its edge, which clipping then finds). Measured on the 256×192 bench view: 0.5, 0.25,
+/// 0.1, 0.03, 0 cost 3 434, 3 387, 3 347, 3 334, 3 372 instructions per camera ray.
+const AFFINE_REACH: f64 = 0.03;
+
+/// Newton's start for an early handover: where the affine model of the distance patch at
+/// the region's centre, D ≈ c + (s − ½)·a + (t − ½)·b from its corner points, vanishes, in
+/// local coordinates clamped to [0, 1]² (the centre where that model is singular). Newton
+/// then starts about one quadratic step nearer the root than from the centre.
+fn affine_root(net: &[DVec3], m: usize, n: usize) -> Option<(f64, f64)> {
+    let w = m + 1;
+    let c00 = net[0].truncate();
+    let c01 = net[m].truncate();
+    let c10 = net[n * w].truncate();
+    let c11 = net[n * w + m].truncate();
+    let c = 0.25 * (c00 + c01 + c10 + c11);
+    let a = 0.5 * ((c01 - c00) + (c11 - c10));
+    let b = 0.5 * ((c10 - c00) + (c11 - c01));
+    let det = a.perp_dot(b);
+    let s = 0.5 - c.perp_dot(b) / det;
+    let t = 0.5 - a.perp_dot(c) / det;
+    let near = |x: f64| (-AFFINE_REACH..=1.0 + AFFINE_REACH).contains(&x);
+    (near(s) && near(t)).then(|| (s.clamp(0.0, 1.0), t.clamp(0.0, 1.0)))
 }
 
 /// Total length of the net's polygon legs along `dir`, in distance units (t scaled by ‖d‖).
