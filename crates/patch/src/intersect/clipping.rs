@@ -31,7 +31,7 @@
 //! region's only one and the region is done, otherwise clipping goes on as before. Most
 //! transversal hits on small patches (such as the renderer's 64 pieces per teapot patch) then
 //! take no clip at all: on the 256×192 view of `scenes/bench-teapot.toml` the render loop
-//! went from 5 606 to 3 334 instructions per camera ray (callgrind), and the accuracy
+//! went from 5 606 to 3 286 instructions per camera ray (callgrind), and the accuracy
 //! battery's errors fell (teapot p99.9 7.6e-10 → 1.1e-11, see [`EARLY_POLISH`]).
 //!
 //! **Rounding.** The hull test is made conservative: every distance is widened by a bound
@@ -258,7 +258,7 @@ struct Nets<'a> {
     root: &'a mut [DVec3],
     cur: &'a mut [DVec3],
     spare: &'a mut [DVec3],
-    /// Whether `root` already holds the projected patch.
+    /// Whether `root` already holds the projected patch, and `cur` a copy of it.
     projected: bool,
 }
 
@@ -338,7 +338,8 @@ impl ClippingIntersector {
     }
 
     /// The search with the nets in arrays of `N ≥ (m + 1)(n + 1)` points on the stack,
-    /// filled by the projection itself (no separate zeroing).
+    /// filled by the projection itself (no separate zeroing): `cur` starts as a copy of the
+    /// projected `root`, `spare` is only ever written before it is read.
     fn search_inline<const N: usize>(
         &self,
         frame: &RayFrame,
@@ -387,6 +388,7 @@ impl ClippingIntersector {
             for (r, p) in root.iter_mut().zip(self.patch.points()) {
                 *r = frame.project(*p);
             }
+            cur.copy_from_slice(root);
         }
         // ‖P − o‖ from the frame coordinates (t is in units of ‖d‖).
         let reach = root
@@ -418,7 +420,6 @@ impl ClippingIntersector {
         // Created on the first split: most calls never split.
         let mut stack: Option<RegionStack> = None;
         let mut region = Region::FULL;
-        cur.copy_from_slice(root);
         let mut pad = root_pad;
         let mut stalled = [false; 2];
         let mut next_dir = if m > 0 { Dir::U } else { Dir::V };
