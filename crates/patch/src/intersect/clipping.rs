@@ -31,7 +31,7 @@
 //! region's only one and the region is done, otherwise clipping goes on as before. Most
 //! transversal hits on small patches (such as the renderer's 64 pieces per teapot patch) then
 //! take no clip at all: on the 256×192 view of `scenes/bench-teapot.toml` the render loop
-//! went from 5 606 to 3 286 instructions per camera ray (callgrind), and the accuracy
+//! went from 5 606 to 3 185 instructions per camera ray (callgrind), and the accuracy
 //! battery's errors fell (teapot p99.9 7.6e-10 → 1.1e-11, see [`EARLY_POLISH`]).
 //!
 //! **Rounding.** The hull test is made conservative: every distance is widened by a bound
@@ -401,8 +401,9 @@ impl ClippingIntersector {
             t: gamma(6) * reach / dir_len,
         };
         // A region re-extracted from the root: two restrictions per direction.
+        let root_box = net_box(root);
         let extracted_pad = {
-            let b = net_box(root);
+            let b = root_box;
             let levels = 6 * (m + n) as u32;
             Pad {
                 xy: root_pad.xy
@@ -426,11 +427,13 @@ impl ClippingIntersector {
         let mut newton_tried = false;
         let mut single_tried = false;
         let mut clips = 0u64;
+        // The box of `cur` when already known (it is the root's on the first step).
+        let mut cur_box = Some(root_box);
         work.nodes_visited += 1;
 
         loop {
             let keep = 'step: {
-                let b = net_box(cur);
+                let b = cur_box.take().unwrap_or_else(|| net_box(cur));
                 if b.min.x > pad.xy || b.max.x < -pad.xy || b.min.y > pad.xy || b.max.y < -pad.xy {
                     break 'step false;
                 }
