@@ -446,26 +446,14 @@ impl ClippingIntersector {
                     // The region holds at most one root: where Newton from its centre
                     // converges inside it, that root is the region's only one.
                     single_tried = true;
-                    let start = affine_root(cur, m, n);
-                    let (uc, vc) = region.at(start.unwrap_or((0.5, 0.5)));
-                    let bounded = frame.with_t_max(t_far);
-                    if start.is_none() {
-                        // The model's root lies far outside: most likely a miss, which a
-                        // clip rejects for less than a failed Newton costs.
-                    } else if let Some(r) = newton::refine(
-                        &self.patch,
-                        &bounded,
-                        &self.early,
-                        (uc, vc),
-                        &region.newton_bounds(),
-                        work,
-                    ) {
-                        if r.t < t_far || best.is_none() {
-                            t_far = r.t;
-                            best = Some(r);
-                            if any_hit {
-                                return best;
-                            }
+                    // With no affine root in reach the model's root lies far outside: most
+                    // likely a miss, which a clip rejects for less than a failed Newton costs.
+                    if let Some(start) = affine_root(cur, m, n)
+                        && let Some(r) =
+                            self.newton_from(frame, &region, region.at(start), t_far, work)
+                    {
+                        if keep_nearest(&mut best, &mut t_far, r) && any_hit {
+                            return best;
                         }
                         if region.contains(r.u, r.v) {
                             break 'step false;
@@ -474,22 +462,10 @@ impl ClippingIntersector {
                 }
                 if size <= newton_start && (!newton_tried || size <= accept) {
                     newton_tried = true;
-                    let (uc, vc) = region.centre();
-                    let bounded = frame.with_t_max(t_far);
-                    if let Some(r) = newton::refine(
-                        &self.patch,
-                        &bounded,
-                        &self.early,
-                        (uc, vc),
-                        &region.newton_bounds(),
-                        work,
-                    ) {
-                        if r.t < t_far || best.is_none() {
-                            t_far = r.t;
-                            best = Some(r);
-                            if any_hit {
-                                return best;
-                            }
+                    if let Some(r) = self.newton_from(frame, &region, region.centre(), t_far, work)
+                    {
+                        if keep_nearest(&mut best, &mut t_far, r) && any_hit {
+                            return best;
                         }
                         if region.newton_bounds().contains(r.u, r.v) {
                             break 'step false;
@@ -628,6 +604,26 @@ impl ClippingIntersector {
         }
     }
 
+    /// Newton from `start` (patch parameters) within `region`'s Newton bounds, for roots
+    /// nearer than `t_far`, polished to [`EARLY_POLISH`] of the tolerance.
+    fn newton_from(
+        &self,
+        frame: &RayFrame,
+        region: &Region,
+        start: (f64, f64),
+        t_far: f64,
+        work: &mut Work,
+    ) -> Option<NewtonRoot> {
+        newton::refine(
+            &self.patch,
+            &frame.with_t_max(t_far),
+            &self.early,
+            start,
+            &region.newton_bounds(),
+            work,
+        )
+    }
+
     /// The root reported for a region that clipping has shrunk to the tolerance: S at its
     /// centre, if its t lies in `[t_min, t_far)`.
     fn centre_root(&self, frame: &RayFrame, region: Region, t_far: f64) -> Option<NewtonRoot> {
@@ -645,6 +641,18 @@ impl ClippingIntersector {
             cos_incidence: f64::NAN,
             tangent_cross: None,
         })
+    }
+}
+
+/// Keeps `root` as the search's best when it is nearer than `t_far` (or the first found),
+/// and says whether it did.
+fn keep_nearest(best: &mut Option<NewtonRoot>, t_far: &mut f64, root: NewtonRoot) -> bool {
+    if root.t < *t_far || best.is_none() {
+        *t_far = root.t;
+        *best = Some(root);
+        true
+    } else {
+        false
     }
 }
 
