@@ -121,8 +121,6 @@ pub enum Visit {
     Miss,
     /// A hit at this distance: boxes entered beyond it are culled from now on.
     Hit(f32),
-    /// Done: end the traversal (any-hit queries).
-    Stop,
 }
 
 /// A stack entry: a node to visit or a leaf to test, and where the ray enters its box.
@@ -306,16 +304,12 @@ impl WideBvh {
 
     /// Visits the primitive slots whose leaf boxes the ray enters within [0, t_max], leaves
     /// in order of entry distance, skipping leaves entered beyond the nearest
-    /// [`Visit::Hit`] so far. Returns whether `visit` stopped the traversal.
+    /// [`Visit::Hit`] so far (closest-hit queries; any-hit ones use
+    /// [`WideBvh::traverse_any`]).
     #[inline]
-    pub fn traverse(
-        &self,
-        ray: &BoxRay,
-        mut t_max: f32,
-        mut visit: impl FnMut(usize) -> Visit,
-    ) -> bool {
+    pub fn traverse(&self, ray: &BoxRay, mut t_max: f32, mut visit: impl FnMut(usize) -> Visit) {
         if self.nodes.is_empty() {
-            return false;
+            return;
         }
         let mut stack = Stack::new();
         let mut entry = Entry {
@@ -329,7 +323,6 @@ impl WideBvh {
                     match visit(slot as usize) {
                         Visit::Miss => {}
                         Visit::Hit(t) => t_max = t_max.min(t),
-                        Visit::Stop => return true,
                     }
                 }
             } else {
@@ -370,7 +363,7 @@ impl WideBvh {
             // The nearest waiting child not beyond the nearest hit so far.
             loop {
                 match stack.pop() {
-                    None => return false,
+                    None => return,
                     Some(next) if next.t > t_max => {}
                     Some(next) => {
                         entry = next;
@@ -470,11 +463,10 @@ mod tests {
                 let (bvh, order) = build(&boxes, params);
                 for ray in rays(300, 7) {
                     let mut visited = vec![0; n];
-                    let stopped = bvh.traverse(&ray, f32::INFINITY, |slot| {
+                    bvh.traverse(&ray, f32::INFINITY, |slot| {
                         visited[order[slot] as usize] += 1;
                         Visit::Miss
                     });
-                    assert!(!stopped);
                     for (k, b) in boxes.iter().enumerate() {
                         let entered = usize::from(brute_entry(&ray, b, f32::INFINITY).is_some());
                         let context = format!("{name}, {n} boxes, box {k}, {ray:?}");
@@ -557,16 +549,16 @@ mod tests {
     }
 
     #[test]
-    fn stop_ends_the_traversal() {
+    fn any_hit_stops_at_the_first_accepted_primitive() {
         let boxes = random_boxes(500, 4);
         let (bvh, _) = build(&boxes, BvhBuildParams::medium_build());
         for ray in rays(100, 5) {
             let mut calls = 0;
-            let stopped = bvh.traverse(&ray, f32::INFINITY, |_| {
+            let hit = bvh.traverse_any(&ray, f32::INFINITY, |_| {
                 calls += 1;
-                Visit::Stop
+                true
             });
-            assert_eq!(stopped, calls == 1);
+            assert_eq!(hit, calls == 1);
             assert!(calls <= 1);
         }
     }
@@ -597,7 +589,13 @@ mod tests {
             &mut Duration::default(),
         ));
         let ray = BoxRay::new(Vec3::ZERO, Vec3::X).unwrap();
-        assert!(!empty.traverse(&ray, f32::INFINITY, |_| Visit::Stop));
+        assert!(!empty.traverse_any(&ray, f32::INFINITY, |_| true));
+        let mut visits = 0;
+        empty.traverse(&ray, f32::INFINITY, |_| {
+            visits += 1;
+            Visit::Miss
+        });
+        assert_eq!(visits, 0);
         // Many identical boxes: every one is visited.
         let same = vec![Aabb::new(Vec3::splat(1.0).into(), Vec3::splat(2.0).into()); 300];
         let (bvh, _) = build(&same, BvhBuildParams::medium_build());
