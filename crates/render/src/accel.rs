@@ -20,7 +20,6 @@ use std::time::Duration;
 
 use glam::{DVec3, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
-use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
 use patchtrace_patch::intersect::newton::{NewtonRoot, RayFrame};
 use patchtrace_patch::intersect::subdivision::{MAX_DEPTH, MIN_DEPTH};
@@ -394,7 +393,10 @@ const THOROUGH_BUILD_LIMIT: usize = 1 << 15;
 ///
 /// Scenes of at most [`THOROUGH_BUILD_LIMIT`] primitives get the very slow preset's
 /// reinsertion passes instead.
-fn build_bvh(boxes: &[obvhs::aabb::Aabb], max_prims_per_leaf: u32) -> Bvh2 {
+///
+/// Returns the tree collapsed to a [`WideBvh`] and the order in which to store the
+/// primitives (slot k holds primitive `order[k]`).
+fn build_bvh(boxes: &[obvhs::aabb::Aabb], max_prims_per_leaf: u32) -> (WideBvh, Vec<u32>) {
     let mut time = Duration::ZERO;
     let preset = if boxes.len() <= THOROUGH_BUILD_LIMIT {
         BvhBuildParams::very_slow_build()
@@ -407,7 +409,8 @@ fn build_bvh(boxes: &[obvhs::aabb::Aabb], max_prims_per_leaf: u32) -> Bvh2 {
         pre_split: false,
         ..preset
     };
-    build_bvh2(boxes, params, &mut time)
+    let bvh = build_bvh2(boxes, params, &mut time);
+    (WideBvh::from_bvh2(&bvh), bvh.primitive_indices)
 }
 
 fn reorder<T: Clone>(items: &[T], order: &[u32]) -> Vec<T> {
@@ -527,17 +530,15 @@ impl Accel {
             .iter()
             .map(|i| to_bvh_aabb(i.bounds(), pad))
             .collect();
-        let bvh = build_bvh(&boxes, 1);
-        let order = &bvh.primitive_indices;
+        let (bvh, order) = build_bvh(&boxes, 1);
         let set = PatchSet {
-            intersectors: reorder(&set.intersectors, order),
-            ids: reorder(&set.ids, order),
-            flip: reorder(&set.flip, order),
-            domains: reorder(&set.domains, order),
+            intersectors: reorder(&set.intersectors, &order),
+            ids: reorder(&set.ids, &order),
+            flip: reorder(&set.flip, &order),
+            domains: reorder(&set.domains, &order),
         };
         let geometry_bytes = set.intersectors.iter().map(|i| i.bytes()).sum::<usize>();
         let primitive_count = set.intersectors.len();
-        let bvh = WideBvh::from_bvh2(&bvh);
         let bvh_bytes = bvh.bytes()
             + set.ids.len() * (std::mem::size_of::<PrimitiveId>() + 1)
             + set.domains.len() * std::mem::size_of::<Domain>();
@@ -565,14 +566,13 @@ impl Accel {
         // for the teapot's 8 192 leaves, so two shared a leaf to stay under 1 MB; the 4-wide
         // nodes take 556 KiB at one per leaf, and 4 % fewer instructions per ray (callgrind,
         // 256×192 bench view: 2 991 -> 2 865).
-        let bvh = build_bvh(&boxes, 1);
-        let sub_patches = reorder(&sub_patches, &bvh.primitive_indices);
+        let (bvh, order) = build_bvh(&boxes, 1);
+        let sub_patches = reorder(&sub_patches, &order);
         let geometry_bytes = patches
             .intersectors
             .iter()
             .map(|i| i.bytes())
             .sum::<usize>();
-        let bvh = WideBvh::from_bvh2(&bvh);
         let bvh_bytes = bvh.bytes()
             + sub_patches.len() * std::mem::size_of::<(u32, u32)>()
             + patches.ids.len() * std::mem::size_of::<PrimitiveId>()
@@ -626,19 +626,17 @@ impl Accel {
             .iter()
             .map(|c| to_bvh_aabb(Aabb::from_points(&widen(c)), pad))
             .collect();
-        let bvh = build_bvh(&boxes, 2);
-        let order = &bvh.primitive_indices;
+        let (bvh, order) = build_bvh(&boxes, 2);
         let set = TriangleSet {
-            corners: reorder(&all.corners, order),
-            normals: reorder(&all.normals, order),
-            uvs: reorder(&all.uvs, order),
-            ids: reorder(&all.ids, order),
-            flip: reorder(&all.flip, order),
+            corners: reorder(&all.corners, &order),
+            normals: reorder(&all.normals, &order),
+            uvs: reorder(&all.uvs, &order),
+            ids: reorder(&all.ids, &order),
+            flip: reorder(&all.flip, &order),
         };
         let count = set.corners.len();
         let geometry_bytes =
             count * (std::mem::size_of::<[Vec3; 3]>() * 2 + std::mem::size_of::<[[f32; 2]; 3]>());
-        let bvh = WideBvh::from_bvh2(&bvh);
         let bvh_bytes = bvh.bytes() + count * (std::mem::size_of::<PrimitiveId>() + 1);
         Accel {
             bvh,
