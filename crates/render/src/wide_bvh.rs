@@ -57,6 +57,16 @@ impl Node {
         self.count[lane] = count;
     }
 
+    /// The stack entry of child `lane`, entered at distance `t`.
+    #[inline(always)]
+    fn child(&self, lane: usize, t: f32) -> Entry {
+        Entry {
+            first: self.first[lane],
+            count: self.count[lane],
+            t,
+        }
+    }
+
     /// Per child, whether the ray meets its box within [0, t_max] (bit k of the mask), and
     /// the distance at which it enters it (clamped to 0). Four lanes in glam's SSE2
     /// `Vec4`: `max`/`min` are `maxps`/`minps`, i.e. `a > b ? a : b` and `a < b ? a : b`,
@@ -281,17 +291,9 @@ impl WideBvh {
                     // The last lane entered is visited next, the others wait.
                     let last = 31 - hit.leading_zeros() as usize;
                     for k in bits(hit & !(1 << last)) {
-                        stack.push(Entry {
-                            first: node.first[k],
-                            count: node.count[k],
-                            t: 0.0,
-                        });
+                        stack.push(node.child(k, 0.0));
                     }
-                    entry = Entry {
-                        first: node.first[last],
-                        count: node.count[last],
-                        t: 0.0,
-                    };
+                    entry = node.child(last, 0.0);
                     continue;
                 }
             }
@@ -345,18 +347,10 @@ impl WideBvh {
                     // The others wait on the stack; the nearest is visited next, without
                     // a round trip through it.
                     for &k in &entered[..count - 1] {
-                        stack.push(Entry {
-                            first: node.first[k],
-                            count: node.count[k],
-                            t: entry_t[k],
-                        });
+                        stack.push(node.child(k, entry_t[k]));
                     }
                     let k = entered[count - 1];
-                    entry = Entry {
-                        first: node.first[k],
-                        count: node.count[k],
-                        t: entry_t[k],
-                    };
+                    entry = node.child(k, entry_t[k]);
                     continue;
                 }
             }
