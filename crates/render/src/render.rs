@@ -65,12 +65,18 @@ pub fn render(scene: &Scene, accel: &Accel, options: &RenderOptions) -> (Film, R
     (film, counters)
 }
 
+/// The pixels rendered, `[x0, x1, y0, y1]`: the crop window, or the camera's whole image.
+fn window(scene: &Scene, options: &RenderOptions) -> [u32; 4] {
+    let camera = &scene.camera;
+    options
+        .window
+        .unwrap_or([0, camera.width, 0, camera.height])
+}
+
 /// The film [`render`] fills: the camera's image, or its crop window.
 pub fn new_film(scene: &Scene, options: &RenderOptions) -> Film {
     let camera = &scene.camera;
-    let [wx0, wx1, wy0, wy1] = options
-        .window
-        .unwrap_or([0, camera.width, 0, camera.height]);
+    let [wx0, wx1, wy0, wy1] = window(scene, options);
     Film::new(camera.width, camera.height, wx0, wy0, wx1 - wx0, wy1 - wy0)
 }
 
@@ -87,9 +93,7 @@ pub fn render_into(
     film: &mut Film,
 ) -> RenderCounters {
     let camera = &scene.camera;
-    let [wx0, wx1, wy0, wy1] = options
-        .window
-        .unwrap_or([0, camera.width, 0, camera.height]);
+    let [wx0, wx1, wy0, wy1] = window(scene, options);
     assert!(
         (film.x0, film.y0, film.width, film.height) == (wx0, wy0, wx1 - wx0, wy1 - wy0),
         "render_into: the film does not match the scene's window"
