@@ -18,11 +18,14 @@ use obvhs::bvh2::Bvh2;
 /// Children per node.
 const WIDTH: usize = 4;
 
-/// Traversal stack entries kept on the call stack; deeper stacks spill to the heap. No ray
-/// of `scenes/teapot.toml` (shaded, `--quick`) held more than 24 entries with the 64×64
-/// tessellation (tree depth 24), nor 16 with subdivision. Zeroing them is per-ray work:
-/// 48 entries cost 14 more instructions per ray than 32.
-const INLINE_STACK: usize = 32;
+/// Traversal stack entries kept on the call stack; deeper stacks spill to the heap. The
+/// array is zeroed for every ray, so its size is per-ray work, and each ray that spills
+/// allocates. Pushes that spilled, `--quick` shaded renders with the 64×64 tessellation
+/// (the deepest trees): 87 at 16 entries on `scenes/teapot.toml`, 1 744 on
+/// `scenes/teaset.toml`, against 31 286 and 69 186 at 8. Callgrind, 256×192 bench view:
+/// 32 entries cost 34 instructions per camera ray more than 16 (1 557 against 1 523),
+/// by a `memset` call that 16 entries replace with inline stores.
+const INLINE_STACK: usize = 16;
 
 /// One node: the boxes of its children, lane k for child k.
 #[derive(Clone, Copy, Debug, PartialEq)]
