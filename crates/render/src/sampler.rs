@@ -20,7 +20,10 @@ fn mix64(mut z: u64) -> u64 {
 /// The random numbers of one camera sample of one pixel.
 #[derive(Clone, Debug)]
 pub struct Sampler {
-    key: u64,
+    /// (seed, pixel, sample), mixed into `key` at the first draw: the debug integrators
+    /// draw nothing, and the three mixes were 2 % of a depth render's instructions.
+    inputs: [u64; 3],
+    key: Option<u64>,
     dimension: u64,
 }
 
@@ -28,13 +31,20 @@ impl Sampler {
     /// The sequence of sample `sample` of pixel (x, y) for a given seed.
     pub fn new(x: u32, y: u32, sample: u32, seed: u64) -> Self {
         let pixel = (u64::from(y) << 32) | u64::from(x);
-        let key = mix64(mix64(mix64(seed ^ 0x9e37_79b9_7f4a_7c15) ^ pixel) ^ u64::from(sample));
-        Self { key, dimension: 0 }
+        Self {
+            inputs: [seed, pixel, u64::from(sample)],
+            key: None,
+            dimension: 0,
+        }
     }
 
     /// The next number in [0, 1), with 53 random bits.
     pub fn next_1d(&mut self) -> f64 {
-        let bits = mix64(self.key ^ mix64(self.dimension.wrapping_add(0x632b_e59b_d9b4_e019)));
+        let [seed, pixel, sample] = self.inputs;
+        let key = *self.key.get_or_insert_with(|| {
+            mix64(mix64(mix64(seed ^ 0x9e37_79b9_7f4a_7c15) ^ pixel) ^ sample)
+        });
+        let bits = mix64(key ^ mix64(self.dimension.wrapping_add(0x632b_e59b_d9b4_e019)));
         self.dimension += 1;
         (bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }

@@ -12,7 +12,7 @@
 //! direction components below ε_f32 in magnitude replaced by ±ε_f32 — so the conservative
 //! padding argument of `accel.rs` carries over unchanged.
 
-use glam::{Vec3, Vec4};
+use glam::{Vec3, Vec3A, Vec4};
 use obvhs::bvh2::Bvh2;
 
 /// Children per node.
@@ -105,24 +105,25 @@ pub struct BoxRay {
 
 impl BoxRay {
     /// `None` for a non-finite origin or direction, or a zero direction.
+    #[inline]
     pub fn new(origin: Vec3, dir: Vec3) -> Option<BoxRay> {
-        if !origin.is_finite() || !dir.is_finite() || dir == Vec3::ZERO {
+        // In glam's SSE2 `Vec3A`: the scalar form of the checks and reciprocals was 90
+        // instructions per ray (callgrind), more than a node visit.
+        let (origin, dir) = (Vec3A::from(origin), Vec3A::from(dir));
+        if !origin.is_finite() || !dir.is_finite() || dir.cmpeq(Vec3A::ZERO).all() {
             return None;
         }
         // obvhs's `safe_inverse`: the reciprocal stays finite, so a slab product is never
-        // NaN (0 · ∞) and an axis-parallel ray still meets boxes it starts inside.
-        let inverse = |x: f32| {
-            if x.abs() <= f32::EPSILON {
-                x.signum() / f32::EPSILON
-            } else {
-                1.0 / x
-            }
-        };
-        let inv_dir = [inverse(dir.x), inverse(dir.y), inverse(dir.z)];
+        // NaN (0 · ∞) and an axis-parallel ray still meets boxes it starts inside. Both
+        // candidates are computed and one selected per lane: the same values as the
+        // branch `|x| ≤ ε ? sign(x)/ε : 1/x`.
+        let tiny = dir.abs().cmple(Vec3A::splat(f32::EPSILON));
+        let inv_dir = Vec3A::select(tiny, dir.signum() / f32::EPSILON, dir.recip());
+        let negative = inv_dir.cmplt(Vec3A::ZERO).bitmask();
         Some(BoxRay {
             origin: origin.to_array(),
-            inv_dir,
-            negative: inv_dir.map(|x| x < 0.0),
+            inv_dir: inv_dir.to_array(),
+            negative: [0, 1, 2].map(|axis| negative & (1 << axis) != 0),
         })
     }
 }
