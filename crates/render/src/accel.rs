@@ -668,9 +668,8 @@ impl Accel {
     }
 
     /// The f32 ray of the box tests and its f32 t_max (rounded up), for a ray that
-    /// [`Ray::is_valid`] accepts (checked once per ray by `RayFrame::new` or
-    /// `WatertightRay::new`, which come first); `None` if its origin or direction
-    /// overflows f32.
+    /// [`Ray::is_valid`] accepts (checked once per ray by the caller); `None` if its origin
+    /// or direction overflows f32.
     fn box_ray(ray: &Ray) -> Option<(BoxRay, f32)> {
         let box_ray = BoxRay::new(ray.origin.as_vec3(), ray.dir.as_vec3())?;
         let t_max = if ray.t_max.is_finite() {
@@ -713,17 +712,27 @@ impl Accel {
     }
 
     /// The closest hit on the primitives of an exact method.
+    ///
+    /// The ray's frame is made when the traversal first reaches a leaf: on the teapot's
+    /// bench view about half the camera rays reach none, and the frame was 136 of the
+    /// subdivision method's 2 323 instructions per ray.
     fn intersect_exact<P: ExactPrimitives>(
         bvh: &WideBvh,
         set: &P,
         ray: &Ray,
         work: &mut Work,
     ) -> Option<SurfaceHit> {
-        let frame = RayFrame::new(ray)?;
+        if !ray.is_valid() {
+            return None;
+        }
         let (box_ray, box_t_max) = Self::box_ray(ray)?;
+        let mut frame = None;
         let mut best = None;
         let mut t_max = ray.t_max;
         bvh.traverse(&box_ray, box_t_max, |slot| {
+            let Some(frame) = frame.get_or_insert_with(|| RayFrame::new(ray)) else {
+                return Visit::Miss;
+            };
             match set.find(slot, &frame.with_t_max(t_max), best.as_ref(), false, work) {
                 // The intersectors honour [t_min, t_max]; the traversal does not know t_min.
                 Some(found) if P::t(&found) >= ray.t_min && P::t(&found) <= t_max => {
@@ -737,16 +746,21 @@ impl Accel {
         best.map(|found| set.surface_hit(found))
     }
 
-    /// Whether `ray` hits any primitive of an exact method (any-hit traversal).
+    /// Whether `ray` hits any primitive of an exact method (any-hit traversal; the frame is
+    /// made at the first leaf, as in [`Accel::intersect_exact`]).
     fn hits_exact<P: ExactPrimitives>(&self, set: &P, ray: &Ray, work: &mut Work) -> bool {
-        let Some(frame) = RayFrame::new(ray) else {
+        if !ray.is_valid() {
             return false;
-        };
+        }
         let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
             return false;
         };
+        let mut frame = None;
         self.bvh.traverse_any(&box_ray, box_t_max, |slot| {
-            set.find(slot, &frame, None, true, work).is_some()
+            match frame.get_or_insert_with(|| RayFrame::new(ray)) {
+                Some(frame) => set.find(slot, frame, None, true, work).is_some(),
+                None => false,
+            }
         })
     }
 
