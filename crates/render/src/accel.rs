@@ -20,16 +20,18 @@ use std::time::Duration;
 
 use glam::{DVec3, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
+use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
 use patchtrace_patch::intersect::newton::{NewtonRoot, RayFrame};
 use patchtrace_patch::intersect::subdivision::{MAX_DEPTH, MIN_DEPTH};
 use patchtrace_patch::{
     Aabb, ClippingIntersector, Mesh, PatchHit, PatchIntersector, Ray, SubdivisionIntersector,
-    TriangleHit, WatertightRay, Work, tessellate_uniform,
+    TriangleHit, Work, tessellate_uniform,
 };
 use rayon::prelude::*;
 
 use crate::scene::Object;
+use crate::triangle4::{LANES, LaneHit, Triangle4, WatertightRay4};
 use crate::wide_bvh::{BoxRay, Visit, WideBvh};
 
 /// How rays meet patches.
@@ -147,17 +149,20 @@ impl Domain {
 /// 1.66 → 1.89 Mrays/s against level 2.
 const CLIPPING_LEVEL: u32 = 3;
 
-/// Triangles from `tessellate_uniform`, stored per triangle (corners, normals, uvs inline)
-/// so that a leaf test touches one cache line of positions.
+/// Triangles from `tessellate_uniform` in quads of up to four, one quad per BVH slot (leaf),
+/// tested four at a time by the f32 watertight test of [`Triangle4`], as Embree does; the
+/// attributes are stored per triangle, in quad order, and read once per ray for the
+/// nearest hit.
 #[derive(Debug)]
 struct TriangleSet {
-    /// Vertex positions per triangle.
+    /// Vertex positions, structure-of-arrays per quad.
     ///
-    /// Stored in f32 (96 instead of 192 bytes per triangle with the attributes): the
-    /// tessellation's own error (chords of a 64×64 grid, ~1e-4 of the patch size) dwarfs
-    /// f32 rounding (2⁻²⁴ relative), and a vertex shared by two triangles rounds to the
-    /// same f32 in both, so the f64 watertight test on the widened corners stays watertight.
-    corners: Vec<[Vec3; 3]>,
+    /// Stored in f32: the tessellation's own error (chords of a 64×64 grid, ~1e-4 of the
+    /// patch size) dwarfs f32 rounding (2⁻²⁴ relative), and a vertex shared by two triangles
+    /// rounds to the same f32 in both, so the watertight test stays watertight.
+    quads: Vec<Triangle4>,
+    /// Per quad, the index in the attribute arrays of its lane 0 (lane k is `first + k`).
+    quad_first: Vec<u32>,
     /// Vertex normals per triangle (the patch normals at the corners' (u, v)).
     normals: Vec<[Vec3; 3]>,
     /// Patch parameters per triangle vertex.
@@ -397,6 +402,12 @@ const THOROUGH_BUILD_LIMIT: usize = 1 << 15;
 /// Returns the tree collapsed to a [`WideBvh`] and the order in which to store the
 /// primitives (slot k holds primitive `order[k]`).
 fn build_bvh(boxes: &[obvhs::aabb::Aabb], max_prims_per_leaf: u32) -> (WideBvh, Vec<u32>) {
+    let bvh = build_binary_bvh(boxes, max_prims_per_leaf);
+    (WideBvh::from_bvh2(&bvh), bvh.primitive_indices)
+}
+
+/// The binary tree of [`build_bvh`], before its collapse.
+fn build_binary_bvh(boxes: &[obvhs::aabb::Aabb], max_prims_per_leaf: u32) -> Bvh2 {
     let mut time = Duration::ZERO;
     let preset = if boxes.len() <= THOROUGH_BUILD_LIMIT {
         BvhBuildParams::very_slow_build()
@@ -409,8 +420,65 @@ fn build_bvh(boxes: &[obvhs::aabb::Aabb], max_prims_per_leaf: u32) -> (WideBvh, 
         pre_split: false,
         ..preset
     };
-    let bvh = build_bvh2(boxes, params, &mut time);
-    (WideBvh::from_bvh2(&bvh), bvh.primitive_indices)
+    build_bvh2(boxes, params, &mut time)
+}
+
+/// Regroups the primitives of `bvh` into slots of at most `max` each (`max` ≥ 1): every
+/// subtree holding at most `max` primitives becomes one leaf over one slot (an obvhs leaf
+/// holding more becomes a leaf over consecutive slots). Slots are numbered depth first.
+/// Returns the input primitive indices in slot order, and where each slot's begin: slot s
+/// holds `order[starts[s]..starts[s + 1]]`.
+fn group_leaves(bvh: &mut Bvh2, max: usize) -> (Vec<u32>, Vec<usize>) {
+    let mut order = Vec::with_capacity(bvh.primitive_indices.len());
+    let mut starts = vec![0];
+    if bvh.nodes.is_empty() || bvh.primitive_indices.is_empty() {
+        return (order, starts);
+    }
+    // Primitives per subtree, children before parents.
+    let mut counts = vec![0usize; bvh.nodes.len()];
+    let mut stack = vec![(0usize, false)];
+    while let Some((k, children_done)) = stack.pop() {
+        let node = &bvh.nodes[k];
+        let first = node.first_index as usize;
+        if node.is_leaf() {
+            counts[k] = node.prim_count as usize;
+        } else if children_done {
+            counts[k] = counts[first] + counts[first + 1];
+        } else {
+            stack.extend([(k, true), (first, false), (first + 1, false)]);
+        }
+    }
+    let mut pending = vec![0usize];
+    let mut subtree = Vec::new();
+    let mut prims = Vec::new();
+    while let Some(k) = pending.pop() {
+        let first = bvh.nodes[k].first_index as usize;
+        if !bvh.nodes[k].is_leaf() && counts[k] > max {
+            pending.extend([first + 1, first]);
+            continue;
+        }
+        prims.clear();
+        subtree.push(k);
+        while let Some(j) = subtree.pop() {
+            let node = &bvh.nodes[j];
+            let first = node.first_index as usize;
+            if node.is_leaf() {
+                let count = node.prim_count as usize;
+                prims.extend_from_slice(&bvh.primitive_indices[first..first + count]);
+            } else {
+                subtree.extend([first + 1, first]);
+            }
+        }
+        let first_slot = starts.len() - 1;
+        for group in prims.chunks(max) {
+            order.extend_from_slice(group);
+            starts.push(order.len());
+        }
+        let node = &mut bvh.nodes[k];
+        node.first_index = first_slot as u32;
+        node.prim_count = (starts.len() - 1 - first_slot) as u32;
+    }
+    (order, starts)
 }
 
 fn reorder<T: Clone>(items: &[T], order: &[u32]) -> Vec<T> {
@@ -598,8 +666,10 @@ impl Accel {
             .par_iter()
             .map(|o| tessellate_uniform(&o.patches, n as usize))
             .collect();
+        let mut corners = Vec::new();
         let mut all = TriangleSet {
-            corners: Vec::new(),
+            quads: Vec::new(),
+            quad_first: Vec::new(),
             normals: Vec::new(),
             uvs: Vec::new(),
             ids: Vec::new(),
@@ -608,8 +678,7 @@ impl Accel {
         for (o, (object, mesh)) in objects.iter().zip(&meshes).enumerate() {
             for t in 0..mesh.triangles.len() {
                 let attributes = mesh.triangle_attributes[t];
-                all.corners
-                    .push(mesh.triangle_positions(t).map(|p| p.as_vec3()));
+                corners.push(mesh.triangle_positions(t).map(|p| p.as_vec3()));
                 all.normals
                     .push(attributes.map(|k| mesh.normals[k as usize].as_vec3()));
                 all.uvs
@@ -621,23 +690,35 @@ impl Accel {
                 all.flip.push(object.flip_normals);
             }
         }
-        let boxes: Vec<_> = all
-            .corners
+        let boxes: Vec<_> = corners
             .iter()
             .map(|c| to_bvh_aabb(Aabb::from_points(&widen(c)), pad))
             .collect();
-        let (bvh, order) = build_bvh(&boxes, 2);
+        let mut binary = build_binary_bvh(&boxes, 1);
+        let (order, starts) = group_leaves(&mut binary, LANES);
+        let bvh = WideBvh::from_bvh2(&binary);
+        let sorted = reorder(&corners, &order);
+        let quads: Vec<Triangle4> = starts
+            .windows(2)
+            .filter_map(|s| Triangle4::new(&sorted[s[0]..s[1]]))
+            .collect();
         let set = TriangleSet {
-            corners: reorder(&all.corners, &order),
+            quads,
+            quad_first: starts[..starts.len() - 1]
+                .iter()
+                .map(|&s| s as u32)
+                .collect(),
             normals: reorder(&all.normals, &order),
             uvs: reorder(&all.uvs, &order),
             ids: reorder(&all.ids, &order),
             flip: reorder(&all.flip, &order),
         };
-        let count = set.corners.len();
-        let geometry_bytes =
-            count * (std::mem::size_of::<[Vec3; 3]>() * 2 + std::mem::size_of::<[[f32; 2]; 3]>());
-        let bvh_bytes = bvh.bytes() + count * (std::mem::size_of::<PrimitiveId>() + 1);
+        let count = order.len();
+        let geometry_bytes = set.quads.len() * std::mem::size_of::<Triangle4>()
+            + count * (std::mem::size_of::<[Vec3; 3]>() + std::mem::size_of::<[[f32; 2]; 3]>());
+        let bvh_bytes = bvh.bytes()
+            + set.quad_first.len() * std::mem::size_of::<u32>()
+            + count * (std::mem::size_of::<PrimitiveId>() + 1);
         Accel {
             bvh,
             primitives: Primitives::Triangles(set),
@@ -686,27 +767,27 @@ impl Accel {
             Primitives::Subdivision(set) => Self::intersect_exact(&self.bvh, set, ray, work),
             Primitives::Clipping(set) => Self::intersect_exact(&self.bvh, set, ray, work),
             Primitives::Triangles(set) => {
-                let wt = WatertightRay::new(ray)?;
+                let wt = WatertightRay4::new(ray)?;
                 let (box_ray, box_t_max) = Self::box_ray(ray)?;
-                let mut best: Option<(usize, TriangleHit)> = None;
-                let mut t_max = ray.t_max;
+                let mut best: Option<(usize, LaneHit)> = None;
+                // The f32 test's interval ends at the ray's t_max rounded up (the f64 t of
+                // the hit record is kept within the ray's interval), then at the nearest
+                // hit's f32 t.
+                let mut t_max = box_t_max;
                 self.bvh.traverse(&box_ray, box_t_max, |slot| {
-                    work.triangles_tested += 1;
-                    let c = widen(&set.corners[slot]);
-                    match wt
-                        .with_interval(ray.t_min, t_max)
-                        .intersect(c[0], c[1], c[2])
-                    {
+                    let quad = &set.quads[slot];
+                    work.triangles_tested += quad.count() as u64;
+                    match wt.nearest(quad, t_max) {
                         Some(h) => {
                             t_max = h.t;
                             best = Some((slot, h));
-                            Visit::Hit(round_up_f32(h.t))
+                            Visit::Hit(h.t)
                         }
                         None => Visit::Miss,
                     }
                 });
                 let (slot, h) = best?;
-                Some(set.surface_hit(slot, h))
+                Some(set.surface_hit(slot, h, ray))
             }
         }
     }
@@ -770,16 +851,16 @@ impl Accel {
             Primitives::Subdivision(set) => self.hits_exact(set, ray, work),
             Primitives::Clipping(set) => self.hits_exact(set, ray, work),
             Primitives::Triangles(set) => {
-                let Some(wt) = WatertightRay::new(ray) else {
+                let Some(wt) = WatertightRay4::new(ray) else {
                     return false;
                 };
                 let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
                     return false;
                 };
                 self.bvh.traverse_any(&box_ray, box_t_max, |slot| {
-                    work.triangles_tested += 1;
-                    let c = widen(&set.corners[slot]);
-                    wt.intersect(c[0], c[1], c[2]).is_some()
+                    let quad = &set.quads[slot];
+                    work.triangles_tested += quad.count() as u64;
+                    wt.hits_any(quad, box_t_max)
                 })
             }
         }
@@ -787,9 +868,11 @@ impl Accel {
 }
 
 impl TriangleSet {
-    /// The scene's hit record of triangle `slot`'s hit.
-    fn surface_hit(&self, slot: usize, h: TriangleHit) -> SurfaceHit {
-        let c = widen(&self.corners[slot]);
+    /// The scene's hit record of `ray`'s hit `found` on quad `slot`.
+    fn surface_hit(&self, slot: usize, found: LaneHit, ray: &Ray) -> SurfaceHit {
+        let c = widen(&self.quads[slot].triangle(found.lane));
+        let h: TriangleHit = found.triangle_hit(ray, c);
+        let slot = self.quad_first[slot] as usize + found.lane;
         let b = h.barycentric;
         let mut normal = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
         let ns = self.normals[slot].map(|n| n.as_dvec3());
@@ -890,6 +973,82 @@ mod tests {
         let bytes = accel.geometry_bytes() + accel.bvh_bytes();
         assert!(bytes <= 1_000_000, "{bytes} bytes");
         assert_eq!(accel.primitive_count(), 32 << 8);
+    }
+
+    /// The tessellation method (quads of four triangles under the BVH, the f32 four-lane
+    /// test, the f64 hit record) against a brute-force f64 watertight test of every
+    /// triangle of the same tessellation (f32 corners): the same hit or miss except within
+    /// 1e-5 (in barycentrics) of an edge, t within 1e-9 relative, the hit's patch and (u, v)
+    /// those of the reference triangle whenever it is the same one; the quads hold every
+    /// triangle once, more than 60 % full.
+    #[test]
+    fn tessellation_matches_brute_force_triangles() {
+        let patches = patchtrace_patch::test_util::load_asset("teapot");
+        let bounds = patchtrace_patch::test_util::model_bounds(&patches);
+        let object = Object {
+            name: "teapot".into(),
+            patches: patches.clone(),
+            material: 0,
+            flip_normals: false,
+        };
+        let n = 8;
+        let options = AccelOptions {
+            method: Method::Tessellation,
+            tess_grid: n,
+            ..AccelOptions::default()
+        };
+        let accel = Accel::build(std::slice::from_ref(&object), &options, 10.0);
+        let mesh = tessellate_uniform(&patches, n as usize);
+        let tris: Vec<[DVec3; 3]> = (0..mesh.triangles.len())
+            .map(|t| widen(&mesh.triangle_positions(t).map(|p| p.as_vec3())))
+            .collect();
+        assert_eq!(accel.primitive_count(), tris.len());
+        let Primitives::Triangles(set) = &accel.primitives else {
+            panic!("not triangles");
+        };
+        let held: usize = set.quads.iter().map(Triangle4::count).sum();
+        assert_eq!(held, tris.len());
+        let fill = held as f64 / (LANES * set.quads.len()) as f64;
+        println!("{} quads, fill {fill:.3}", set.quads.len());
+        let rays = patchtrace_patch::test_util::random_rays(&bounds, 2000, 12);
+        let (mut hits, mut near_edge) = (0, 0);
+        let mut work = Work::default();
+        for ray in &rays {
+            let wide = patchtrace_patch::WatertightRay::new(ray).unwrap();
+            let reference = tris
+                .iter()
+                .enumerate()
+                .filter_map(|(k, c)| wide.intersect(c[0], c[1], c[2]).map(|h| (k, h)))
+                .min_by(|a, b| a.1.t.total_cmp(&b.1.t));
+            let found = accel.intersect(ray, &mut work);
+            assert_eq!(
+                found.is_some(),
+                accel.intersect_p(ray, &mut work),
+                "{ray:?}"
+            );
+            match (reference, found) {
+                (Some((k, h)), Some(f)) => {
+                    hits += 1;
+                    assert!((f.t - h.t).abs() <= 1e-9 * h.t, "{f:?} vs {h:?}");
+                    if (f.point - h.point).length() < 1e-9 {
+                        assert_eq!(f.patch, mesh.triangle_patch[k]);
+                        let uv = mesh.uv_at(k, h.barycentric);
+                        assert!((f.u - uv.x).abs() < 1e-6 && (f.v - uv.y).abs() < 1e-6);
+                    }
+                }
+                (None, None) => {}
+                (Some((_, h)), None) => {
+                    near_edge += 1;
+                    let closest = h.barycentric.iter().fold(1.0f64, |m, b| m.min(*b));
+                    assert!(closest < 1e-5, "{h:?} missed");
+                }
+                (None, Some(f)) => panic!("{f:?} hit, but no triangle is within reach"),
+            }
+        }
+        println!("{hits} hits, {near_edge} near-edge misses");
+        assert!(hits > 500, "{hits}");
+        assert!(near_edge <= 2, "{near_edge}");
+        assert!(fill > 0.6, "{fill}");
     }
 
     #[test]

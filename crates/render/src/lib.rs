@@ -16,6 +16,7 @@ pub mod render;
 pub mod sampler;
 pub mod scene;
 pub mod stats;
+pub mod triangle4;
 pub mod wide_bvh;
 
 pub use accel::{Accel, AccelOptions, Method, SurfaceHit};

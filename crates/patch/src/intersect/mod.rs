@@ -95,7 +95,8 @@ pub struct Work {
     pub clip_iterations: u64,
     /// Newton iterations on S(u, v) = o + t·d.
     pub newton_iterations: u64,
-    /// Ray–triangle tests.
+    /// Ray–triangle tests (the tessellation method tests leaves of up to four triangles at
+    /// once, in SIMD lanes: it counts the triangles a tested leaf holds, not its lanes).
     pub triangles_tested: u64,
     /// Calls that gave up at a work cap (grazing rays): a possible miss, counted so it shows.
     pub cap_hits: u64,

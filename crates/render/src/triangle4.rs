@@ -1,0 +1,775 @@
+//! Four triangles tested against a ray at once: the leaf primitive of the tessellation
+//! method, as Embree's `Triangle4` (Wald, Woop, Benthin, Johnson, Ernst, "Embree: a kernel
+//! framework for efficient CPU ray tracing", ACM TOG 33(4), 2014). The corners are stored
+//! structure-of-arrays in f32, one triangle per lane of glam's SSE2 `Vec4`, and tested by
+//! one four-lane watertight test.
+//!
+//! The test is Woop, Benthin and Wald's ("Watertight Ray/Triangle Intersection", JCGT 2(1),
+//! 2013), which the paper defines in f32, in the form of pbrt-v4 (PBR 4th ed., §6.5.3) and
+//! of the f64 [`WatertightRay`](patchtrace_patch::WatertightRay): the ray, rounded once to
+//! f32, is moved to the origin, its axes permuted so that the largest direction component is
+//! z, and sheared so that it runs along +z; each edge (a, b) gets the 2-D edge function
+//! `e(a, b) = a.x·b.y − a.y·b.x`, and the ray hits when the three have one sign. The sheared
+//! corners depend only on the corner and the ray, and every lane runs the same IEEE f32
+//! operations, so a corner shared by two triangles (bit-identical f32s) gets bit-identical
+//! sheared coordinates in whatever lane and quad it appears: the edge functions of a shared
+//! edge are exact negations of each other, and no ray slips between the two triangles.
+//! An edge function that rounds to exactly zero (the ray on the edge, or products that
+//! underflow) is recomputed in f64, as the paper does: products of f32s are exact in f64, so
+//! the recomputed sign is the exact one and still antisymmetric.
+//!
+//! Only the nearest lane's t and edge functions leave the test; the hit record (point, error
+//! bound, t in f64) is made once per ray by [`LaneHit::triangle_hit`].
+
+use std::ops::{Add, Mul};
+
+use glam::{DVec3, Vec3, Vec4};
+use patchtrace_patch::{Ray, TriangleHit, gamma};
+
+/// Triangles per [`Triangle4`].
+pub const LANES: usize = 4;
+
+/// pbrt's γₙ = n·u / (1 − n·u) for f32 (unit roundoff u = 2⁻²⁴): the relative error bound
+/// of n rounded f32 operations (PBR 4th ed., §6.8.1).
+fn gamma_f32(n: u32) -> f32 {
+    let u = f32::EPSILON * 0.5;
+    (n as f32 * u) / (1.0 - n as f32 * u)
+}
+
+/// Up to four triangles, structure-of-arrays: `corners[c][axis]` holds coordinate `axis` of
+/// corner `c` of the triangle in lane k at lane k. Lanes beyond `count` repeat lane 0's
+/// triangle and are masked out of every test (they never hit).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triangle4 {
+    corners: [[Vec4; 3]; 3],
+    count: u32,
+}
+
+impl Triangle4 {
+    /// The quad of `triangles` (lane k holds `triangles[k]`); `None` unless there are 1 to
+    /// [`LANES`] triangles.
+    pub fn new(triangles: &[[Vec3; 3]]) -> Option<Triangle4> {
+        let first = *triangles.first()?;
+        if triangles.len() > LANES {
+            return None;
+        }
+        let lane = |k: usize| triangles.get(k).copied().unwrap_or(first);
+        let corners = std::array::from_fn(|c| {
+            std::array::from_fn(|axis| {
+                Vec4::new(
+                    lane(0)[c][axis],
+                    lane(1)[c][axis],
+                    lane(2)[c][axis],
+                    lane(3)[c][axis],
+                )
+            })
+        });
+        Some(Triangle4 {
+            corners,
+            count: triangles.len() as u32,
+        })
+    }
+
+    /// The number of triangles held.
+    pub fn count(&self) -> usize {
+        self.count as usize
+    }
+
+    /// The corners of the triangle in `lane` (< [`Triangle4::count`]).
+    pub fn triangle(&self, lane: usize) -> [Vec3; 3] {
+        self.corners
+            .map(|c| Vec3::new(c[0][lane], c[1][lane], c[2][lane]))
+    }
+
+    /// Bit k set for each lane that holds a triangle.
+    #[inline(always)]
+    fn valid_lanes(&self) -> u32 {
+        (1 << self.count) - 1
+    }
+}
+
+/// The nearest hit of a ray on a [`Triangle4`], before its hit record is made.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneHit {
+    /// The lane (triangle) hit.
+    pub lane: usize,
+    /// Ray parameter of the hit, from the f32 test (relative error a few 2⁻²⁴).
+    pub t: f32,
+    /// The lane's three edge functions, up to one common positive or negative factor: the
+    /// barycentric coordinates are `eᵢ / Σ e`.
+    pub edges: [f32; 3],
+}
+
+/// A ray prepared once for many [`Triangle4`] tests, in f32: its origin, the axis
+/// permutation that makes the largest direction component z, and the shear that maps the
+/// direction to +z (all rounded once from the f64 ray, the same for every triangle).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WatertightRay4 {
+    /// The origin's permuted coordinates, splatted to four lanes.
+    origin: [Vec4; 3],
+    /// `axes = [kx, ky, kz]`: `kz` is the largest |dir| component, `kx`, `ky` follow
+    /// cyclically (the test is two-sided, so negative dz needs no swap).
+    axes: [usize; 3],
+    /// Shear: x' = x + shear_x·z, y' = y + shear_y·z, z' = shear_z·z.
+    shear_x: Vec4,
+    shear_y: Vec4,
+    shear_z: Vec4,
+    t_min: f32,
+}
+
+/// What the four-lane test computes: lanes hit (bit k for lane k), t and edge functions.
+struct Lanes {
+    mask: u32,
+    t: [f32; LANES],
+    edges: [Vec4; 3],
+}
+
+impl WatertightRay4 {
+    /// Prepares `ray`; `None` for a ray that [`Ray::is_valid`] rejects, or whose origin or
+    /// direction overflows f32, or whose direction underflows to zero in f32: such a ray
+    /// hits nothing (the BVH's f32 box ray rejects the same rays).
+    pub fn new(ray: &Ray) -> Option<Self> {
+        if !ray.is_valid() {
+            return None;
+        }
+        let origin = ray.origin.as_vec3();
+        let dir = ray.dir.as_vec3();
+        if !origin.is_finite() || !dir.is_finite() || dir == Vec3::ZERO {
+            return None;
+        }
+        let a = dir.abs();
+        let kz = if a.x > a.y {
+            if a.x > a.z { 0 } else { 2 }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
+        let kx = (kz + 1) % 3;
+        let ky = (kx + 1) % 3;
+        let dz = dir[kz];
+        // |dir[kx] / dz| ≤ 1; 1 / dz overflows only for a subnormal dz.
+        let shear_z = 1.0 / dz;
+        if !shear_z.is_finite() {
+            return None;
+        }
+        Some(Self {
+            origin: [origin[kx], origin[ky], origin[kz]].map(Vec4::splat),
+            axes: [kx, ky, kz],
+            shear_x: Vec4::splat(-dir[kx] / dz),
+            shear_y: Vec4::splat(-dir[ky] / dz),
+            shear_z: Vec4::splat(shear_z),
+            t_min: ray.t_min as f32,
+        })
+    }
+
+    /// The nearest hit on `quad` with t ∈ [t_min, t_max] (t_min the prepared ray's),
+    /// lowest lane first among equal t. Degenerate (zero-area, edge-on) triangles never hit.
+    #[inline(always)]
+    pub fn nearest(&self, quad: &Triangle4, t_max: f32) -> Option<LaneHit> {
+        let lanes = self.lanes(quad, t_max);
+        if lanes.mask == 0 {
+            return None;
+        }
+        let mut lane = lanes.mask.trailing_zeros() as usize;
+        let mut rest = lanes.mask & (lanes.mask - 1);
+        while rest != 0 {
+            let k = rest.trailing_zeros() as usize;
+            if lanes.t[k] < lanes.t[lane] {
+                lane = k;
+            }
+            rest &= rest - 1;
+        }
+        Some(LaneHit {
+            lane,
+            t: lanes.t[lane],
+            edges: lanes.edges.map(|e| e.to_array()[lane]),
+        })
+    }
+
+    /// Whether any triangle of `quad` is hit with t ∈ [t_min, t_max].
+    #[inline(always)]
+    pub fn hits_any(&self, quad: &Triangle4, t_max: f32) -> bool {
+        self.lanes(quad, t_max).mask != 0
+    }
+
+    /// The four-lane watertight test.
+    #[inline(always)]
+    fn lanes(&self, quad: &Triangle4, t_max: f32) -> Lanes {
+        let [kx, ky, kz] = self.axes;
+        let [ox, oy, oz] = self.origin;
+        // The same operations for every corner in every lane: shared corners give
+        // bit-identical results (see the module comment).
+        let sheared = |c: usize| {
+            let p = &quad.corners[c];
+            let z = p[kz] - oz;
+            (
+                p[kx] - ox + self.shear_x * z,
+                p[ky] - oy + self.shear_y * z,
+                z,
+            )
+        };
+        let (ax, ay, az) = sheared(0);
+        let (bx, by, bz) = sheared(1);
+        let (cx, cy, cz) = sheared(2);
+        let edges = [bx * cy - by * cx, cx * ay - cy * ax, ax * by - ay * bx];
+        let valid = quad.valid_lanes();
+        let zero = Vec4::ZERO;
+        let [e0, e1, e2] = edges;
+        let negative = e0.cmplt(zero) | e1.cmplt(zero) | e2.cmplt(zero);
+        let positive = e0.cmpgt(zero) | e1.cmpgt(zero) | e2.cmpgt(zero);
+        let det = e0 + e1 + e2;
+        // Scaled distance: t·det = Σ eᵢ zᵢ' with zᵢ' = shear_z·zᵢ.
+        let (azs, bzs, czs) = (az * self.shear_z, bz * self.shear_z, cz * self.shear_z);
+        let inv_det = det.recip();
+        let t = (e0 * azs + e1 * bzs + e2 * czs) * inv_det;
+        // det = 0 (degenerate or edge-on) gives t = NaN or ±∞ with inv_det = ±∞; the
+        // comparisons reject NaN, and det ≠ 0 the rest.
+        let inside = !(negative & positive)
+            & det.cmpne(zero)
+            & t.cmpge(Vec4::splat(self.t_min))
+            & t.cmple(Vec4::splat(t_max));
+        let mut mask = inside.bitmask() & valid;
+        if mask != 0 {
+            let max3 = |a: Vec4, b: Vec4, c: Vec4| a.abs().max(b.abs()).max(c.abs());
+            let delta_t = t_error_bound(
+                Vec4::splat,
+                max3(ax, bx, cx),
+                max3(ay, by, cy),
+                max3(az, bz, cz),
+                max3(azs, bzs, czs),
+                max3(e0, e1, e2),
+            ) * inv_det.abs();
+            mask &= t.cmpgt(delta_t).bitmask();
+        }
+        let mut lanes = Lanes {
+            mask,
+            t: t.to_array(),
+            edges,
+        };
+        let zeros = (e0.cmpeq(zero) | e1.cmpeq(zero) | e2.cmpeq(zero)).bitmask() & valid;
+        if zeros != 0 {
+            let sheared = [[ax, ay, az, azs], [bx, by, bz, bzs], [cx, cy, cz, czs]];
+            self.decide_in_f64(
+                &mut lanes,
+                &sheared.map(|c| c.map(|v| v.to_array())),
+                t_max,
+                zeros,
+            );
+        }
+        lanes
+    }
+
+    /// Decides the lanes in `zeros`, where an edge function rounded to zero in f32, in f64
+    /// from the same sheared f32 corners `sheared[corner] = [x', y', z, z']` (lane k at k),
+    /// as Woop et al. prescribe. The products of two f32s are exact in f64, so each edge
+    /// function gets its exact sign (the difference of two doubles is zero only when they
+    /// are equal) and stays exactly antisymmetric. t and its error bound follow as in
+    /// [`WatertightRay4::lanes`], in f64 (the f32 error bounds of the corners still apply;
+    /// those of the edge functions now overestimate). The lane's edge functions are handed back
+    /// divided by their largest magnitude, so that they do not underflow in f32: the
+    /// barycentrics only need their ratios.
+    #[cold]
+    #[inline(never)]
+    fn decide_in_f64(
+        &self,
+        lanes: &mut Lanes,
+        sheared: &[[[f32; LANES]; 4]; 3],
+        t_max: f32,
+        zeros: u32,
+    ) {
+        let mut edges = lanes.edges.map(|v| v.to_array());
+        let mut rest = zeros;
+        while rest != 0 {
+            let k = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            lanes.mask &= !(1 << k);
+            let [a, b, c] = sheared.map(|p| p.map(|x| f64::from(x[k])));
+            let edge = |p: [f64; 4], q: [f64; 4]| p[0] * q[1] - p[1] * q[0];
+            let e = [edge(b, c), edge(c, a), edge(a, b)];
+            let largest = e.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if largest > 0.0 {
+                for (lane_edges, x) in edges.iter_mut().zip(e) {
+                    lane_edges[k] = (x / largest) as f32;
+                }
+            }
+            let negative = e.iter().any(|&x| x < 0.0);
+            let positive = e.iter().any(|&x| x > 0.0);
+            let det = e[0] + e[1] + e[2];
+            if (negative && positive) || det == 0.0 {
+                continue;
+            }
+            let t = (e[0] * a[3] + e[1] * b[3] + e[2] * c[3]) / det;
+            if !(t >= f64::from(self.t_min) && t <= f64::from(t_max)) {
+                continue;
+            }
+            let max3 = |i: usize| a[i].abs().max(b[i].abs()).max(c[i].abs());
+            let delta_t = t_error_bound(f64::from, max3(0), max3(1), max3(2), max3(3), largest);
+            if t > delta_t / det.abs() {
+                lanes.mask |= 1 << k;
+                lanes.t[k] = t as f32;
+            }
+        }
+        lanes.edges = edges.map(Vec4::from_array);
+    }
+}
+
+/// The bound δt·|det| on the rounding error of t·det (PBR 4th ed., §6.8.4), per lane, from
+/// the largest magnitudes of the sheared x', y', raw z, scaled z' = shear_z·z, and of the
+/// edge functions, with the f32 error bounds of the sheared coordinates and edge functions.
+/// As in the f64 test, x' = x + shear_x·z has |shear_x| ≤ 1, so its error scales with
+/// |x| + |z|. Generic over the lanes (`Vec4`, or f64 for [`WatertightRay4::decide_in_f64`],
+/// whose products do not underflow); `splat` makes a constant.
+#[inline(always)]
+fn t_error_bound<T>(
+    splat: impl Fn(f32) -> T,
+    max_x: T,
+    max_y: T,
+    max_z_raw: T,
+    max_z: T,
+    max_e: T,
+) -> T
+where
+    T: Copy + Add<Output = T> + Mul<Output = T>,
+{
+    let (gamma2, gamma3, gamma5) = (
+        splat(gamma_f32(2)),
+        splat(gamma_f32(3)),
+        splat(gamma_f32(5)),
+    );
+    let delta_x = gamma5 * (max_x + max_z_raw);
+    let delta_y = gamma5 * (max_y + max_z_raw);
+    let delta_e = splat(2.0) * (gamma2 * max_x * max_y + delta_y * max_x + delta_x * max_y);
+    let delta_z = gamma3 * max_z;
+    splat(3.0) * (gamma3 * max_e * max_z + delta_e * max_z + delta_z * max_e)
+}
+
+impl LaneHit {
+    /// Barycentric coordinates `eᵢ / Σ e` in f64 (each within a few 2⁻²⁴ relative of the
+    /// exact ones for the f32 ray).
+    pub fn barycentric(&self) -> [f64; 3] {
+        let e = self.edges.map(f64::from);
+        let det = e[0] + e[1] + e[2];
+        e.map(|x| x / det)
+    }
+
+    /// The hit record on triangle `corners` (the lane's, widened to f64) of `ray` (the f64
+    /// ray the test's ray was prepared from). The f32 test decided that, and which triangle,
+    /// the ray hits; its t and barycentrics carry the f32 rounding of the ray's origin and
+    /// of the sheared corners, ~2⁻²⁴ of the distance to the ray origin (1e-6 of the camera
+    /// distance, in the plane of the triangle). So they are solved again in f64 for this
+    /// one triangle, by Möller and Trumbore's Cramer's rule ("Fast, minimum storage
+    /// ray-triangle intersection", JGT 2(1), 1997): e₁ = p₁ − p₀, e₂ = p₂ − p₀, s = o − p₀,
+    /// det = (d × e₂)·e₁, b₁ = (d × e₂)·s / det, b₂ = (s × e₁)·d / det,
+    /// t = (s × e₁)·e₂ / det, with the f32 answers kept if det is 0 (edge-on).
+    ///
+    /// - `point = p₀ + b₁ e₁ + b₂ e₂`: an affine combination for any b₁, b₂, so before
+    ///   rounding it lies exactly in the triangle's plane, whatever the barycentrics' own
+    ///   error (which only moves it within the plane). Each term passes through at most four
+    ///   f64 roundings (difference, product, two sums), so per axis
+    ///   |error| ≤ γ₄ (|p₀| + |b₁ e₁| + |b₂ e₂|).
+    /// - The f32 test traces a ray from its origin rounded to f32, up to 2⁻²⁴ of its largest
+    ///   coordinate away. A ray spawned at this point, offset by `error` (pbrt's
+    ///   `OffsetRayOrigin`), is rounded the same way before its f32 test; for it to start on
+    ///   the intended side of the plane, `error` also holds that rounding: 2⁻²³ · maxⱼ
+    ///   |pointⱼ| on every axis (twice 2⁻²⁴, for the offset's own growth).
+    /// - t is kept within `[ray.t_min, ray.t_max]`.
+    pub fn triangle_hit(&self, ray: &Ray, corners: [DVec3; 3]) -> TriangleHit {
+        let [p0, p1, p2] = corners;
+        let (e1, e2) = (p1 - p0, p2 - p0);
+        let s = ray.origin - p0;
+        let pvec = ray.dir.cross(e2);
+        let qvec = s.cross(e1);
+        let det = pvec.dot(e1);
+        let (t, b1, b2) = if det != 0.0 && det.is_finite() {
+            let inv_det = 1.0 / det;
+            (
+                qvec.dot(e2) * inv_det,
+                pvec.dot(s) * inv_det,
+                qvec.dot(ray.dir) * inv_det,
+            )
+        } else {
+            let b = self.barycentric();
+            (f64::from(self.t), b[1], b[2])
+        };
+        let (w1, w2) = (b1 * e1, b2 * e2);
+        let point = p0 + w1 + w2;
+        let origin_rounding = f64::from(f32::EPSILON) * point.abs().max_element();
+        let error = gamma(4) * (p0.abs() + w1.abs() + w2.abs()) + DVec3::splat(origin_rounding);
+        TriangleHit {
+            t: t.max(ray.t_min).min(ray.t_max),
+            barycentric: [1.0 - b1 - b2, b1, b2],
+            point,
+            error,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use patchtrace_patch::WatertightRay;
+    use patchtrace_patch::test_util::Rng;
+
+    fn widen(t: &[Vec3; 3]) -> [DVec3; 3] {
+        t.map(|p| p.as_dvec3())
+    }
+
+    fn ray4(ray: &Ray) -> WatertightRay4 {
+        WatertightRay4::new(ray).unwrap()
+    }
+
+    #[test]
+    fn new_rejects_empty_and_overfull_quads() {
+        let t = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        assert!(Triangle4::new(&[]).is_none());
+        assert!(Triangle4::new(&[t; 5]).is_none());
+        let q = Triangle4::new(&[t, [Vec3::Z, Vec3::X, Vec3::Y]]).unwrap();
+        assert_eq!(q.count(), 2);
+        assert_eq!(q.triangle(1), [Vec3::Z, Vec3::X, Vec3::Y]);
+        assert_eq!(q.triangle(3), t);
+    }
+
+    #[test]
+    fn rays_that_f32_cannot_hold_are_rejected() {
+        let origin = DVec3::new(0.25, 0.25, 1.0);
+        assert!(WatertightRay4::new(&Ray::new(origin, -DVec3::Z)).is_some());
+        for bad in [
+            Ray::new(DVec3::splat(1e300), -DVec3::Z),
+            Ray::new(origin, DVec3::new(0.0, 0.0, -1e-300)),
+            Ray::new(origin, DVec3::new(0.0, 0.0, -1e-44)),
+            Ray::new(origin, DVec3::ZERO),
+            Ray::new(origin, -DVec3::Z).with_interval(2.0, 1.0),
+        ] {
+            assert!(WatertightRay4::new(&bad).is_none(), "{bad:?}");
+        }
+    }
+
+    /// Against the f64 [`WatertightRay`] on the same (f32) corners, over random quads of
+    /// one to four random triangles and rays aimed at barycentrics in [−0.2, 1.2]² (so that
+    /// about half miss): the nearest hits agree on hit or miss except for rays within
+    /// 1e-5 (in barycentrics) of an edge, which the f32 rounding of the ray (2⁻²⁴ of its
+    /// origin, |o| ≤ 9) and of the edge functions may move across it; their f32 t agrees to
+    /// 1e-5 relative (non-grazing rays: |cos| ≥ 0.05 on every triangle); the f64 hit record
+    /// of the same triangle agrees to 1e-12; lanes beyond the quad's count never hit.
+    #[test]
+    fn agrees_with_the_f64_watertight_test() {
+        let mut rng = Rng::new(17);
+        let mut coordinate = |scale: f64| ((rng.next_f64() * 2.0 - 1.0) * scale) as f32;
+        let mut quads = Vec::new();
+        for _ in 0..20_000 {
+            let count = 1 + (coordinate(1.0).abs() * 3.999) as usize;
+            let tris: Vec<[Vec3; 3]> = (0..count)
+                .map(|_| {
+                    std::array::from_fn(|_| {
+                        Vec3::new(coordinate(2.0), coordinate(2.0), coordinate(2.0))
+                    })
+                })
+                .collect();
+            let origin = DVec3::new(
+                f64::from(coordinate(5.0)),
+                f64::from(coordinate(5.0)),
+                f64::from(coordinate(5.0)),
+            );
+            let (u, v) = (
+                f64::from(coordinate(0.7)) + 0.5,
+                f64::from(coordinate(0.7)) + 0.5,
+            );
+            let aim = f64::from(coordinate(1.0)).abs();
+            quads.push((tris, origin, u, v, aim));
+        }
+        let (mut hits, mut near_edge, mut worst_t) = (0, 0, 0.0f64);
+        for (tris, origin, u, v, aim) in quads {
+            let quad = Triangle4::new(&tris).unwrap();
+            let [p0, p1, p2] = widen(&tris[(aim * tris.len() as f64) as usize % tris.len()]);
+            let target = p0 + u * (p1 - p0) + v * (p2 - p0);
+            let ray = Ray::new(origin, target - origin);
+            let grazing = tris.iter().any(|t| {
+                let [a, b, c] = widen(t);
+                let n = (b - a).cross(c - a).normalize_or_zero();
+                n.dot(ray.dir.normalize()).abs() < 0.05
+            });
+            if grazing {
+                continue;
+            }
+            let wide = WatertightRay::new(&ray).unwrap();
+            let reference = tris
+                .iter()
+                .enumerate()
+                .filter_map(|(k, t)| {
+                    let [a, b, c] = widen(t);
+                    wide.intersect(a, b, c).map(|h| (k, h))
+                })
+                .min_by(|a, b| a.1.t.total_cmp(&b.1.t));
+            let four = ray4(&ray).nearest(&quad, f32::INFINITY);
+            let lanes = ray4(&ray).lanes(&quad, f32::INFINITY);
+            assert_eq!(lanes.mask & !quad.valid_lanes(), 0);
+            match (reference, four) {
+                (Some((k, h)), Some(f)) => {
+                    hits += 1;
+                    assert!(f.lane < tris.len());
+                    let error = (f64::from(f.t) - h.t).abs() / h.t;
+                    worst_t = worst_t.max(error);
+                    assert!(error < 1e-5, "{error} {ray:?}");
+                    if f.lane == k {
+                        let record = f.triangle_hit(&ray, widen(&tris[k]));
+                        assert!((record.t - h.t).abs() <= 1e-12 * h.t, "{record:?} {h:?}");
+                        assert!((record.point - h.point).length() <= 1e-12 * (1.0 + h.t));
+                        for (b, c) in record.barycentric.iter().zip(h.barycentric) {
+                            assert!((b - c).abs() < 1e-12);
+                        }
+                    }
+                }
+                (None, None) => {}
+                (Some((_, h)), None) => {
+                    near_edge += 1;
+                    let closest = h.barycentric.iter().fold(1.0f64, |m, b| m.min(*b));
+                    assert!(closest < 1e-5, "f64 hit {h:?} missed by the f32 test");
+                }
+                (None, Some(f)) => {
+                    near_edge += 1;
+                    let closest = f.barycentric().iter().fold(1.0f64, |m, b| m.min(*b));
+                    assert!(closest > -1e-5, "f32 hit {f:?} missed by the f64 test");
+                }
+            }
+        }
+        println!("{hits} hits, {near_edge} near-edge disagreements, worst f32 t {worst_t:e}");
+        assert!(hits > 5_000, "{hits}");
+        assert!(near_edge < 20, "{near_edge}");
+    }
+
+    /// A grid of 8×8 cells in the plane z = 0 (each cell two triangles along alternating
+    /// diagonals, dyadic vertices exact in f32), its triangles shuffled into quads of one to
+    /// four, so that shared edges run between lanes and between quads: axis-parallel rays at
+    /// every point of a 4× finer dyadic grid (a third exactly on a shared edge or vertex)
+    /// and oblique rays through every vertex hit at least one lane.
+    #[test]
+    fn grid_of_quads_is_watertight() {
+        let n = 8;
+        let cell = 0.125f32;
+        let z = |x: f32, y: f32| 0.25 * x * x - 0.5 * y + x * y;
+        let vertex = |i: usize, j: usize| {
+            let (x, y) = (i as f32 * cell, j as f32 * cell);
+            Vec3::new(x, y, z(x, y))
+        };
+        let mut tris = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (a, b, c, d) = (
+                    vertex(i, j),
+                    vertex(i + 1, j),
+                    vertex(i + 1, j + 1),
+                    vertex(i, j + 1),
+                );
+                if (i + j) % 2 == 0 {
+                    tris.extend([[a, b, c], [a, c, d]]);
+                } else {
+                    tris.extend([[a, b, d], [b, c, d]]);
+                }
+            }
+        }
+        let mut rng = Rng::new(3);
+        for k in (1..tris.len()).rev() {
+            tris.swap(k, rng.below(k + 1));
+        }
+        let mut quads = Vec::new();
+        let mut rest = &tris[..];
+        while !rest.is_empty() {
+            let take = (1 + rng.below(4)).min(rest.len());
+            quads.push(Triangle4::new(&rest[..take]).unwrap());
+            rest = &rest[take..];
+        }
+        let hits = |ray: &Ray| {
+            let r = ray4(ray);
+            quads
+                .iter()
+                .filter(|q| r.hits_any(q, f32::INFINITY))
+                .count()
+        };
+        let steps = 4 * n;
+        for dir in [-DVec3::Z, DVec3::Z] {
+            for i in 0..=steps {
+                for j in 0..=steps {
+                    let (x, y) = (i as f64 / steps as f64, j as f64 / steps as f64);
+                    let ray = Ray::new(DVec3::new(x, y, -4.0 * dir.z), dir);
+                    assert!(hits(&ray) >= 1, "ray at ({x}, {y}) missed");
+                }
+            }
+        }
+        // Oblique rays through interior vertices that cross the surface there: every
+        // triangle at the vertex faces the ray the same way, clearly (|cos| > 0.05). (A
+        // line that only touches the surface at the vertex need not hit in floating point.)
+        let mut tested = 0;
+        for i in 1..n {
+            for j in 1..n {
+                let target = vertex(i, j);
+                let incident: Vec<DVec3> = tris
+                    .iter()
+                    .filter(|t| t.contains(&target))
+                    .map(|t| {
+                        let [a, b, c] = widen(t);
+                        (b - a).cross(c - a).normalize()
+                    })
+                    .collect();
+                let target = target.as_dvec3();
+                for _ in 0..40 {
+                    let d = rng.unit_vector();
+                    let cosines: Vec<f64> = incident.iter().map(|n| n.dot(d)).collect();
+                    if !(cosines.iter().all(|c| *c > 0.05) || cosines.iter().all(|c| *c < -0.05)) {
+                        continue;
+                    }
+                    tested += 1;
+                    let ray = Ray::new(target - 3.0 * d, d);
+                    assert!(
+                        hits(&ray) >= 1,
+                        "ray through vertex {target} along {d} missed"
+                    );
+                }
+            }
+        }
+        assert!(tested > 1000, "{tested}");
+    }
+
+    /// Every lane beyond a quad's count repeats lane 0 and is masked: a ray through lane
+    /// 0's triangle reports lane 0 alone; a quad whose only triangle the ray misses reports
+    /// nothing.
+    #[test]
+    fn padding_lanes_never_hit() {
+        let t = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let far = [
+            Vec3::splat(5.0),
+            Vec3::new(6.0, 5.0, 5.0),
+            Vec3::new(5.0, 6.0, 5.0),
+        ];
+        let ray = Ray::new(DVec3::new(0.25, 0.25, 1.0), -DVec3::Z);
+        for count in 1..=3 {
+            let mut tris = vec![t];
+            tris.resize(count, far);
+            let quad = Triangle4::new(&tris).unwrap();
+            assert_eq!(ray4(&ray).lanes(&quad, f32::INFINITY).mask, 1, "{count}");
+            let hit = ray4(&ray).nearest(&quad, f32::INFINITY).unwrap();
+            assert_eq!((hit.lane, hit.t), (0, 1.0));
+            let lone = Triangle4::new(&tris[1..].iter().copied().chain([far]).collect::<Vec<_>>())
+                .unwrap();
+            assert!(!ray4(&ray).hits_any(&lone, f32::INFINITY));
+        }
+    }
+
+    /// The f64 recomputation of edge functions that round to zero in f32.
+    #[test]
+    fn zero_edge_functions_are_decided_in_f64() {
+        let down = |origin: DVec3| ray4(&Ray::new(origin, -DVec3::Z));
+        // Products that underflow f32 (1e-25² < 1.4e-45): all three edge functions of this
+        // tiny triangle round to zero, det = 0 would reject it; in f64 the ray hits.
+        let s = 1e-25f32;
+        assert_eq!(s * s, 0.0);
+        let tiny = [
+            Vec3::new(-s, -s, 0.0),
+            Vec3::new(s, -s, 0.0),
+            Vec3::new(0.0, s, 0.0),
+        ];
+        let quad = Triangle4::new(&[tiny]).unwrap();
+        let hit = down(DVec3::new(0.0, 0.0, 1e-20))
+            .nearest(&quad, f32::INFINITY)
+            .unwrap();
+        assert!((f64::from(hit.t) - 1e-20).abs() < 1e-26, "{hit:?}");
+        assert!(hit.barycentric().iter().all(|b| *b > 0.0 && *b < 1.0));
+        // An edge function whose two f32 products round to the same value although the
+        // exact ones differ by 2⁻⁴⁶: a = −(1, 1 + 2⁻²³), b = (1 + 2⁻²³, 1 + 2⁻²²), so
+        // e(a, b) = −(1 + 2⁻²²) + (1 + 2⁻²³)² = 2⁻⁴⁶ > 0 exactly, 0 in f32. The ray through
+        // the origin lies just on the positive side of the edge: inside the triangle (b, a,
+        // c') on that side, outside (a, b, c) whose other edges are negative.
+        let (u, w) = (2f32.powi(-23), 2f32.powi(-22));
+        let a = Vec3::new(-1.0, -(1.0 + u), -1.0);
+        let b = Vec3::new(1.0 + u, 1.0 + w, -1.0);
+        assert_eq!(a.x * b.y - a.y * b.x, 0.0);
+        let negative_side = [a, b, Vec3::new(1.0, -1.0, -1.0)];
+        let positive_side = [b, a, Vec3::new(-1.0, 1.0, -1.0)];
+        let quad = Triangle4::new(&[negative_side, positive_side]).unwrap();
+        let ray = down(DVec3::ZERO);
+        assert_eq!(ray.lanes(&quad, f32::INFINITY).mask, 0b10);
+        let hit = ray.nearest(&quad, f32::INFINITY).unwrap();
+        assert_eq!((hit.lane, hit.t), (1, 1.0));
+        // A ray exactly on a shared edge (exactly zero in f64 too) hits both triangles.
+        let (p, q) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 1.0, 0.0));
+        let pair = [
+            [p, q, Vec3::new(1.0, 0.0, 0.0)],
+            [q, p, Vec3::new(0.0, 1.0, 0.0)],
+        ];
+        let quad = Triangle4::new(&pair).unwrap();
+        let on_edge = down(DVec3::new(0.5, 0.5, 1.0));
+        assert_eq!(on_edge.lanes(&quad, f32::INFINITY).mask, 0b11);
+    }
+
+    /// The interval: hits before t_min or beyond t_max are not reported, hits on the
+    /// bounds are, and a ray starting on the triangle's plane (t = 0, not conservatively
+    /// positive) is not.
+    #[test]
+    fn interval_bounds_and_self_hits() {
+        let quad = Triangle4::new(&[[Vec3::ZERO, Vec3::X, Vec3::Y]]).unwrap();
+        let ray = Ray::new(DVec3::new(0.25, 0.25, 1.0), -DVec3::Z);
+        assert!(ray4(&ray).hits_any(&quad, 1.0));
+        assert!(!ray4(&ray).hits_any(&quad, 0.99));
+        assert!(!ray4(&ray.with_interval(1.01, 5.0)).hits_any(&quad, 5.0));
+        assert!(ray4(&ray.with_interval(1.0, 5.0)).hits_any(&quad, 5.0));
+        let on_plane = Ray::new(DVec3::new(0.25, 0.25, 0.0), -DVec3::Z);
+        assert!(!ray4(&on_plane).hits_any(&quad, f32::INFINITY));
+    }
+
+    /// The hit record's error bound holds the exact ray–plane point (the f64 reference
+    /// point up to its own γ₇ bound), and a ray spawned past it by pbrt's offset does not
+    /// hit its own triangle again, for triangles far from the origin (where the f32 ray
+    /// origin's rounding, not f64's, dominates).
+    #[test]
+    fn spawned_rays_do_not_hit_their_own_triangle() {
+        let mut rng = Rng::new(9);
+        let mut checked = 0;
+        for k in 0..3000 {
+            let centre = DVec3::new(100.0, -40.0, 7.0) * (k % 7) as f64;
+            let tri: [Vec3; 3] = std::array::from_fn(|_| (centre + rng.unit_vector()).as_vec3());
+            let corners = widen(&tri);
+            let normal = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
+            if normal.length() < 0.3 {
+                continue;
+            }
+            let normal = normal.normalize();
+            let quad = Triangle4::new(&[tri]).unwrap();
+            let target = (corners[0] + corners[1] + corners[2]) / 3.0;
+            let origin = target + 3.0 * rng.unit_vector();
+            let ray = Ray::new(origin, target - origin);
+            if normal.dot(ray.dir.normalize()).abs() < 0.1 {
+                continue;
+            }
+            let Some(hit) = ray4(&ray).nearest(&quad, f32::INFINITY) else {
+                panic!("missed the centroid: {ray:?}");
+            };
+            let record = hit.triangle_hit(&ray, corners);
+            let reference = WatertightRay::new(&ray)
+                .unwrap()
+                .intersect(corners[0], corners[1], corners[2])
+                .unwrap();
+            assert!(
+                (record.point - reference.point)
+                    .abs()
+                    .cmple(record.error + reference.error)
+                    .all()
+            );
+            // Leaving on either side: pbrt's offset along the normal by |n|·error.
+            for side in [1.0, -1.0] {
+                let n = side * normal;
+                let w = (n + 0.5 * rng.unit_vector()).normalize();
+                if w.dot(n) < 0.1 {
+                    continue;
+                }
+                let offset = n.abs().dot(record.error) * n;
+                let spawned = Ray::new(record.point + offset, w);
+                assert!(
+                    !ray4(&spawned).hits_any(&quad, f32::INFINITY),
+                    "{spawned:?}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 2000, "{checked}");
+    }
+}
