@@ -422,8 +422,10 @@ fn refine_deflated(
 /// Along the direction w of the smallest singular value of J (across the fold), the
 /// quadratic model f(q + s·w) ≈ s·Jw + ½s²·Hw, with Hw = (n₁·∂²S/∂w², n₂·∂²S/∂w²), has its
 /// second zero at s = −2 (Jw·Hw)/‖Hw‖² (exactly when Jw ∥ Hw, the least-squares zero
-/// otherwise). Returns q + s·w, or `None` where the model is degenerate.
-pub fn twin_start(patch: &BezierPatch, frame: &RayFrame, root: &NewtonRoot) -> Option<(f64, f64)> {
+/// otherwise). Returns q + s·w with the model's ray parameter there,
+/// t(s) = t_q + s·d̃·∂S/∂w + ½s²·d̃·∂²S/∂w² (d̃ = d/‖d‖², the frame's `t_axis`), which tells
+/// whether the twin lies before the root or behind it; `None` where the model is degenerate.
+pub fn twin_start(patch: &BezierPatch, frame: &RayFrame, root: &NewtonRoot) -> Option<TwinStart> {
     let d = patch.eval_second_derivatives(root.u, root.v);
     let ju = (frame.n1.dot(d.du), frame.n2.dot(d.du));
     let jv = (frame.n1.dot(d.dv), frame.n2.dot(d.dv));
@@ -448,7 +450,22 @@ pub fn twin_start(patch: &BezierPatch, frame: &RayFrame, root: &NewtonRoot) -> O
     let hw = (frame.n1.dot(sww), frame.n2.dot(sww));
     let h2 = hw.0 * hw.0 + hw.1 * hw.1;
     let s = -2.0 * (jw.0 * hw.0 + jw.1 * hw.1) / h2;
-    s.is_finite().then_some((root.u + s * wu, root.v + s * wv))
+    let sw = wu * d.du + wv * d.dv;
+    let t = root.t + s * frame.t_axis.dot(sw) + 0.5 * s * s * frame.t_axis.dot(sww);
+    (s.is_finite() && t.is_finite()).then_some(TwinStart {
+        u: root.u + s * wu,
+        v: root.v + s * wv,
+        t,
+    })
+}
+
+/// The start of [`twin_start`]: parameters and the quadratic model's ray parameter there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwinStart {
+    pub u: f64,
+    pub v: f64,
+    /// The model's t at (u, v): an estimate of the twin's t.
+    pub t: f64,
 }
 
 /// f(u, v) with the derivatives it came from.
@@ -737,6 +754,36 @@ mod tests {
             }
         }
         assert!(checked > 150, "only {checked} roots");
+    }
+
+    /// A ray skimming the bottom of the bowl z = x² + y² at height h meets it at
+    /// x = ±√h; from either root, the twin model (exact here: the bowl is quadratic along
+    /// the fold direction) starts at the other root and predicts its t, so that the caller
+    /// can tell a twin in front of the root from one behind it.
+    #[test]
+    fn twin_model_predicts_the_other_root_and_its_t() {
+        // Degree 2: x = 2u − 1 and x² have control values (−1, 0, 1) and (1, −1, 1).
+        let (x, square) = ([-1.0, 0.0, 1.0], [1.0, -1.0, 1.0]);
+        let bowl = BezierPatch::from_fn(2, 2, |i, j| DVec3::new(x[j], x[i], square[j] + square[i]));
+        let tol = NewtonTolerance::new(&bowl, 1e-12);
+        let h = 0.01f64;
+        let ray = Ray::new(DVec3::new(-2.0, 0.0, h), DVec3::X);
+        let frame = RayFrame::new(&ray).unwrap();
+        let (front, back) = (2.0 - h.sqrt(), 2.0 + h.sqrt());
+        let mut work = Work::default();
+        for (start_x, t, twin_t) in [(-0.12, front, back), (0.12, back, front)] {
+            let start = ((start_x + 1.0) / 2.0, 0.5);
+            let region = ParamRegion::WHOLE;
+            let root = refine(&bowl, &frame, &tol, start, &region, &mut work).unwrap();
+            assert!((root.t - t).abs() < 1e-9, "{root:?}");
+            let twin = twin_start(&bowl, &frame, &root).unwrap();
+            assert!((twin.t - twin_t).abs() < 1e-9, "{twin:?}");
+            assert!(
+                (2.0 * twin.u - 1.0 - (twin_t - 2.0)).abs() < 1e-9,
+                "{twin:?}"
+            );
+            assert!((twin.v - 0.5).abs() < 1e-12, "{twin:?}");
+        }
     }
 
     #[test]

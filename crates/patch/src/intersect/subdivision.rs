@@ -470,7 +470,12 @@ impl SubdivisionIntersector {
     /// surface: deflated Newton ([`newton::refine_twin`]) from [`newton::twin_start`] looks
     /// for a root strictly before it, and, where that model is degenerate or the ray is
     /// nearly tangent (|cos θ| < [`MIN_TWIN_COS`]), so does deflated Newton from the leaf's
-    /// centre and quarter points. Occlusion queries (`any_hit`) take the first root.
+    /// centre and quarter points. Where the model puts the twin behind the root (its t ≥ the
+    /// root's) and the ray is not nearly tangent, there is no search: on the bench view
+    /// (1024×768) that is 18 668 of 20 750 searches and 145 334 evaluations of S, none of
+    /// which found a twin (all 95 twins came from starts the model put in front); 1.49 →
+    /// 1.36 evaluations per camera ray, images identical. Occlusion queries (`any_hit`) take
+    /// the first root.
     ///
     /// The model alone finds nearly every twin, and the leaf starts cost ~35 evaluations of
     /// S when they fail, which they nearly always do: on the view of
@@ -517,6 +522,17 @@ impl SubdivisionIntersector {
         let before = frame.with_t_max(root.t - (self.tolerance.residual + 1e-12 * root.t.abs()));
         let wide = ParamRegion::around(u0, u0 + h, v0, v0 + h, 2.0 * LEAF_MARGIN);
         let model = newton::twin_start(&self.patch, frame, &root);
+        let exhaustive = model.is_none() || cos.is_nan() || cos < MIN_TWIN_COS;
+        // Where the model puts the twin behind the root, Newton from its start has never
+        // found one before it (bench view, 1024×768: 18 668 such searches, 145 334
+        // evaluations of S, none found; the 95 twins found all came from starts the model
+        // put in front).
+        if let Some(twin) = model
+            && twin.t >= root.t
+            && !exhaustive
+        {
+            return Some(root);
+        }
         let leaf_starts = [
             (0.5, 0.5),
             (0.25, 0.25),
@@ -525,9 +541,9 @@ impl SubdivisionIntersector {
             (0.75, 0.75),
         ]
         .map(|(a, b)| (u0 + a * h, v0 + b * h));
-        let exhaustive = model.is_none() || cos.is_nan() || cos < MIN_TWIN_COS;
         let leaf_starts = if exhaustive { &leaf_starts[..] } else { &[] };
         model
+            .map(|twin| (twin.u, twin.v))
             .into_iter()
             .chain(leaf_starts.iter().copied())
             .find_map(|start| {
@@ -1125,6 +1141,53 @@ mod tests {
             assert!(hit.point.z.abs() < 1e-12);
             assert!(work.newton_iterations <= 6, "{work:?}");
         }
+    }
+
+    /// Rays skimming the bottom of the bowl z = x² + y² (a degree-2 patch over [−1, 1]²)
+    /// meet it twice close together, across the fold where the ray touches the surface's
+    /// silhouette; whichever root Newton lands on first, the reported hit is the nearer one
+    /// (the twin search, and its rule of skipping twins the model puts behind the root).
+    #[test]
+    fn skimming_rays_report_the_nearer_of_two_close_roots() {
+        let (x, square) = ([-1.0, 0.0, 1.0], [1.0, -1.0, 1.0]);
+        let bowl = BezierPatch::from_fn(2, 2, |i, j| DVec3::new(x[j], x[i], square[j] + square[i]));
+        let s = SubdivisionIntersector::new(&bowl, DEFAULT_TOLERANCE);
+        let mut rng = crate::test_util::Rng::new(17);
+        let mut work = Work::default();
+        let mut checked = 0;
+        for _ in 0..2000 {
+            // Heights 1e-6..1e-2 above the bottom, nearly horizontal in any direction.
+            let height = 10f64.powf(-6.0 + 4.0 * rng.next_f64());
+            let angle = std::f64::consts::TAU * rng.next_f64();
+            let dir = DVec3::new(angle.cos(), angle.sin(), 0.02 * (rng.next_f64() - 0.5));
+            let offset = 0.5 * height.sqrt() * (rng.next_f64() - 0.5);
+            let side = DVec3::new(-angle.sin(), angle.cos(), 0.0);
+            let origin = DVec3::new(0.0, 0.0, height) - 2.0 * dir + offset * side;
+            // (oₓ + t·dₓ)² + (o_y + t·d_y)² − (o_z + t·d_z) = 0.
+            let a = dir.x * dir.x + dir.y * dir.y;
+            let b = 2.0 * (origin.x * dir.x + origin.y * dir.y) - dir.z;
+            let c = origin.x * origin.x + origin.y * origin.y - origin.z;
+            let disc = b * b - 4.0 * a * c;
+            let ray = Ray::new(origin, dir);
+            let hit = s.intersect(&ray, &mut work);
+            if disc < 1e-12 * b * b {
+                continue; // Tangent or missing, to rounding: either answer is right.
+            }
+            let (near, far) = (
+                (-b - disc.sqrt()) / (2.0 * a),
+                (-b + disc.sqrt()) / (2.0 * a),
+            );
+            let hit = hit.unwrap_or_else(|| panic!("missed {ray:?}"));
+            // The depth of a grazing hit is only as exact as the residual over the sine of
+            // the grazing angle; the roots are well apart compared with that.
+            assert!(
+                (hit.t - near).abs() < 0.01 * (far - near),
+                "{} vs {near} (far {far}) for {ray:?}",
+                hit.t
+            );
+            checked += 1;
+        }
+        assert!(checked > 1500, "only {checked} rays with two roots");
     }
 
     #[test]
