@@ -129,12 +129,14 @@ impl WatertightRay4 {
     /// direction overflows f32, or whose direction underflows to zero in f32: such a ray
     /// hits nothing (the BVH's f32 box ray rejects the same rays).
     pub fn new(ray: &Ray) -> Option<Self> {
-        if !ray.is_valid() {
+        // Ray::is_valid's interval test; non-finite or zero f64 components stay so in f32,
+        // so the f32 tests below cover its others.
+        if !(ray.t_min <= ray.t_max) {
             return None;
         }
         let origin = ray.origin.as_vec3();
         let dir = ray.dir.as_vec3();
-        if !origin.is_finite() || !dir.is_finite() || dir == Vec3::ZERO {
+        if !(origin.is_finite() && dir.is_finite()) || dir == Vec3::ZERO {
             return None;
         }
         let a = dir.abs();
@@ -145,19 +147,23 @@ impl WatertightRay4 {
         } else {
             2
         };
-        let kx = (kz + 1) % 3;
-        let ky = (kx + 1) % 3;
-        let dz = dir[kz];
-        // |dir[kx] / dz| ≤ 1; 1 / dz overflows only for a subnormal dz.
+        let [kx, ky] = match kz {
+            0 => [1, 2],
+            1 => [2, 0],
+            _ => [0, 1],
+        };
+        let (o, d) = (origin.to_array(), dir.to_array());
+        let dz = d[kz];
+        // |d[kx] / dz| ≤ 1; 1 / dz overflows only for a subnormal dz.
         let shear_z = 1.0 / dz;
         if !shear_z.is_finite() {
             return None;
         }
         Some(Self {
-            origin: [origin[kx], origin[ky], origin[kz]].map(Vec4::splat),
+            origin: [o[kx], o[ky], o[kz]].map(Vec4::splat),
             axes: [kx, ky, kz],
-            shear_x: Vec4::splat(-dir[kx] / dz),
-            shear_y: Vec4::splat(-dir[ky] / dz),
+            shear_x: Vec4::splat(-d[kx] / dz),
+            shear_y: Vec4::splat(-d[ky] / dz),
             shear_z: Vec4::splat(shear_z),
             t_min: ray.t_min as f32,
         })
@@ -197,6 +203,9 @@ impl WatertightRay4 {
     #[inline(always)]
     fn lanes(&self, quad: &Triangle4, t_max: f32) -> Lanes {
         let [kx, ky, kz] = self.axes;
+        // Always true (see `new`); stated once so that the nine lookups below need no
+        // bounds checks.
+        assert!(kx < 3 && ky < 3 && kz < 3);
         let [ox, oy, oz] = self.origin;
         // The same operations for every corner in every lane: shared corners give
         // bit-identical results (see the module comment).
