@@ -131,7 +131,7 @@ impl WatertightRay4 {
     pub fn new(ray: &Ray) -> Option<Self> {
         // Ray::is_valid's interval test; non-finite or zero f64 components stay so in f32,
         // so the f32 tests below cover its others.
-        if !(ray.t_min <= ray.t_max) {
+        if ray.t_min.is_nan() || ray.t_max.is_nan() || ray.t_min > ray.t_max {
             return None;
         }
         let origin = ray.origin.as_vec3();
