@@ -278,13 +278,19 @@ pub fn refine(
     region: &ParamRegion,
     work: &mut Work,
 ) -> Option<NewtonRoot> {
-    refine_deflated(patch, frame, tolerance, start, region, None, work)?.accepted(frame)
+    refine_deflated(
+        patch, frame, tolerance, start, region, None, &mut None, work,
+    )?
+    .accepted(frame)
 }
 
 /// [`refine`] without its acceptance: the root the iteration converged to wherever it lies
 /// on the ray's line and on the patch's extension (u, v not clamped), so that a caller can
 /// tell "no root here" from "a root, but outside the patch or the interval";
-/// [`NewtonRoot::accepted`] applies the test `refine` would have.
+/// [`NewtonRoot::accepted`] applies the test `refine` would have. Without a root, the error
+/// is f at the last iterate (the best one by the line search), (n₁·w, n₂·w) with w from the
+/// ray's line to the surface point, when there was a finite one: the direction in which the
+/// surface came closest to the ray.
 pub fn refine_anywhere(
     patch: &BezierPatch,
     frame: &RayFrame,
@@ -292,8 +298,19 @@ pub fn refine_anywhere(
     start: (f64, f64),
     region: &ParamRegion,
     work: &mut Work,
-) -> Option<NewtonRoot> {
-    refine_deflated(patch, frame, tolerance, start, region, None, work)
+) -> Result<NewtonRoot, Option<(f64, f64)>> {
+    let mut nearest = None;
+    refine_deflated(
+        patch,
+        frame,
+        tolerance,
+        start,
+        region,
+        None,
+        &mut nearest,
+        work,
+    )
+    .ok_or(nearest)
 }
 
 /// [`refine`] for a second root near a known root q: Newton on the deflated function
@@ -312,7 +329,17 @@ pub fn refine_twin(
     work: &mut Work,
 ) -> Option<NewtonRoot> {
     let q = (known.u, known.v);
-    refine_deflated(patch, frame, tolerance, start, region, Some(q), work)?.accepted(frame)
+    refine_deflated(
+        patch,
+        frame,
+        tolerance,
+        start,
+        region,
+        Some(q),
+        &mut None,
+        work,
+    )?
+    .accepted(frame)
 }
 
 #[inline(always)]
@@ -323,6 +350,7 @@ fn refine_deflated(
     (u0, v0): (f64, f64),
     region: &ParamRegion,
     deflate: Option<(f64, f64)>,
+    nearest: &mut Option<(f64, f64)>,
     work: &mut Work,
 ) -> Option<NewtonRoot> {
     let threshold = tolerance.threshold(frame);
@@ -340,6 +368,7 @@ fn refine_deflated(
     };
     let (mut u, mut v) = region.clamp(u0, v0);
     let mut current = evaluate(u, v, work)?;
+    *nearest = Some((current.f1, current.f2));
     // The merit of `current`, kept rather than recomputed (a hypot when deflating).
     let mut current_merit = merit(&current, u, v);
     let mut stalled = 0;
@@ -412,6 +441,7 @@ fn refine_deflated(
             stalled = 0;
         }
         (u, v, current, current_merit) = (next_u, next_v, next, next_merit);
+        *nearest = Some((current.f1, current.f2));
     }
 }
 
@@ -734,8 +764,7 @@ mod tests {
             let mut work = Work::default();
             let start = ((u + 0.05).min(1.0), (v - 0.05).max(0.0));
             let region = ParamRegion::WHOLE;
-            let Some(root) = refine_anywhere(&patch, &frame, &tol, start, &region, &mut work)
-            else {
+            let Ok(root) = refine_anywhere(&patch, &frame, &tol, start, &region, &mut work) else {
                 continue;
             };
             assert!(root.tangent_cross.is_some());

@@ -63,6 +63,12 @@ pub const MIN_TWIN_COS: f64 = 0.05;
 /// that turn between the samples.
 const CONE_MARGIN: f64 = 0.05;
 
+/// How many halvings below a leaf `leaf_misses` may go to prove that a ray misses it (at
+/// most 4^levels pieces). Bench view, 1024×768: 3 levels prove 3 609 of the 6 021 misses
+/// where Newton failed, 4 levels 4 520; callgrind (256×192 render loop) 2 347 → 2 314 →
+/// 2 309 instructions per camera ray, 5 levels 2 308.
+const MISS_PROOF_LEVELS: u32 = 4;
+
 const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 1;
 
 /// One patch with its cached quadtree of sub-patch bounds.
@@ -97,6 +103,8 @@ pub struct SubdivisionIntersector {
     /// the samples and [`MIN_TWIN_COS`] does not apply: a ray grazing a flat ground needs
     /// no twin search.
     exact_cones: bool,
+    /// max |Pᵢⱼ| over the control points' coordinates, the scale of rounding errors.
+    magnitude: f64,
 }
 
 /// An axis-aligned box in f32 whose bounds are rounded outwards from f64, so that it still
@@ -344,6 +352,7 @@ impl SubdivisionIntersector {
             leaf_radius,
             normal_cones,
             exact_cones,
+            magnitude,
         }
     }
 
@@ -504,8 +513,10 @@ impl SubdivisionIntersector {
         let first =
             newton::refine_anywhere(&self.patch, frame, &self.tolerance, start, &region, work);
         let root = match first.map(|found| found.accepted(frame)) {
-            Some(Some(root)) => root,
-            Some(None) if single_crossing => return None,
+            Ok(Some(root)) => root,
+            Ok(None) if single_crossing => return None,
+            // Newton failed: before restarting, try to prove the leaf holds no root.
+            Err(_) if self.leaf_misses(frame, iu, iv) => return None,
             _ => [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)]
                 .into_iter()
                 .find_map(|(a, b)| {
@@ -558,6 +569,67 @@ impl SubdivisionIntersector {
                 )
             })
             .or(Some(root))
+    }
+
+    /// Whether the ray provably misses leaf (iu, iv), by subdivision in the ray's frame: the
+    /// patch's control net projected onto the frame's plane (n₁, n₂), halved down to the
+    /// leaf (de Casteljau at ½, so that the pieces' parameter intervals are exact) and then
+    /// up to [`MISS_PROOF_LEVELS`] further, pruning every piece whose projected net's box
+    /// excludes the ray's trace (0, 0) by more than rounding (convex hull). True when every
+    /// piece is pruned. Rounding: the projections n·(P − o) are bounded by √3·(max|P| +
+    /// max|o|) < 2·(…) and carry ≤ 8 roundings with n's, and each halving adds ≤ 2 (a
+    /// convex combination); the margin γ(4·levels + 8) · 2 · (max|P| + max|o|) covers them,
+    /// as `leaf_start`'s radius covers the frame's own rounding. Bicubic patches only
+    /// (others answer false).
+    ///
+    /// Where Newton from the leaf's start fails on a leaf the ray crosses twice (near a
+    /// fold), the four restarts of `leaf_root` nearly always fail too: bench view
+    /// 1024×768, 6 021 such leaves, 201 220 evaluations of S (19 % of all), 16 roots. The
+    /// proof spares the restarts on 4 520 of them (1.36 → 1.18 evaluations per ray).
+    fn leaf_misses(&self, frame: &RayFrame, iu: u32, iv: u32) -> bool {
+        if self.patch.degree_u() != 3 || self.patch.degree_v() != 3 {
+            return false;
+        }
+        let mut net = [[DVec2::ZERO; 4]; 4];
+        for (k, p) in self.patch.points().iter().enumerate().take(16) {
+            let w = *p - frame.origin;
+            net[k / 4][k % 4] = DVec2::new(frame.n1.dot(w), frame.n2.dot(w));
+        }
+        for line in net.iter_mut() {
+            *line = dyadic_piece(*line, iu, self.depth);
+        }
+        let mut net = transposed(net);
+        for column in net.iter_mut() {
+            *column = dyadic_piece(*column, iv, self.depth);
+        }
+        let margin = crate::gamma(4 * (self.depth + MISS_PROOF_LEVELS) + 8)
+            * 2.0
+            * (self.magnitude + frame.origin_magnitude);
+        // Depth-first over the pieces; the stack holds at most 3 per level plus one.
+        let mut stack = [([[DVec2::ZERO; 4]; 4], 0u32); 3 * MISS_PROOF_LEVELS as usize + 1];
+        stack[0] = (net, 0);
+        let mut len = 1;
+        while len > 0 {
+            len -= 1;
+            let (net, level) = stack[len];
+            let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+            for p in net.iter().flatten() {
+                lo = lo.min(*p);
+                hi = hi.max(*p);
+            }
+            if lo.x > margin || lo.y > margin || hi.x < -margin || hi.y < -margin {
+                continue;
+            }
+            // NaN boxes fall through to here and are never pruned.
+            if level == MISS_PROOF_LEVELS {
+                return false;
+            }
+            for quarter in quarters(&net) {
+                stack[len] = (quarter, level + 1);
+                len += 1;
+            }
+        }
+        true
     }
 
     /// Leaf (iu, iv) grown by [`LEAF_MARGIN`]: where Newton started on the leaf may go.
@@ -791,6 +863,57 @@ impl SubdivisionIntersector {
         }
         closest
     }
+}
+
+/// The halves of the cubic with control points `c` on [0, ½] and [½, 1] (de Casteljau at ½).
+#[inline]
+fn halves(c: [DVec2; 4]) -> ([DVec2; 4], [DVec2; 4]) {
+    let (ab, bc, cd) = (
+        0.5 * (c[0] + c[1]),
+        0.5 * (c[1] + c[2]),
+        0.5 * (c[2] + c[3]),
+    );
+    let (abc, bcd) = (0.5 * (ab + bc), 0.5 * (bc + cd));
+    let middle = 0.5 * (abc + bcd);
+    ([c[0], ab, abc, middle], [middle, bcd, cd, c[3]])
+}
+
+/// The control points of piece `index` of the 2^depth equal pieces of the cubic with
+/// control points `c`, by `depth` halvings (which keep the pieces' intervals exact).
+fn dyadic_piece(mut c: [DVec2; 4], index: u32, depth: u32) -> [DVec2; 4] {
+    for level in (0..depth).rev() {
+        let (left, right) = halves(c);
+        c = if (index >> level) & 1 == 1 {
+            right
+        } else {
+            left
+        };
+    }
+    c
+}
+
+/// A 4 × 4 net with lines and columns swapped.
+fn transposed(net: [[DVec2; 4]; 4]) -> [[DVec2; 4]; 4] {
+    std::array::from_fn(|j| std::array::from_fn(|i| net[i][j]))
+}
+
+/// The four quarters of a bicubic net: each line halved, then each column of the halves.
+fn quarters(net: &[[DVec2; 4]; 4]) -> [[[DVec2; 4]; 4]; 4] {
+    let mut left = [[DVec2::ZERO; 4]; 4];
+    let mut right = [[DVec2::ZERO; 4]; 4];
+    for (k, line) in net.iter().enumerate() {
+        (left[k], right[k]) = halves(*line);
+    }
+    let split = |half: [[DVec2; 4]; 4]| {
+        let mut a = [[DVec2::ZERO; 4]; 4];
+        let mut b = [[DVec2::ZERO; 4]; 4];
+        for (k, column) in transposed(half).iter().enumerate() {
+            (a[k], b[k]) = halves(*column);
+        }
+        (a, b)
+    };
+    let ((a, b), (c, d)) = (split(left), split(right));
+    [a, b, c, d]
 }
 
 /// The depth at which the leaves are flat to `max(tolerance, LEAF_FLATNESS) · diagonal`,
@@ -1188,6 +1311,70 @@ mod tests {
             checked += 1;
         }
         assert!(checked > 1500, "only {checked} rays with two roots");
+    }
+
+    /// `leaf_misses` never claims a miss for a ray through a point of the leaf (rays aimed
+    /// at random points of random teapot leaves from random directions, grazing ones
+    /// included, and from origins near the surface), and it does prove misses: for random
+    /// rays it rules out most leaves that the ray-frame test of `leaf_start` lets through
+    /// but where Newton finds no root.
+    #[test]
+    fn miss_proofs_hold_for_rays_through_the_leaf() {
+        let teapot = crate::test_util::load_asset("teapot");
+        let mut rng = crate::test_util::Rng::new(23);
+        for patch in &teapot {
+            let s = SubdivisionIntersector::new(patch, DEFAULT_TOLERANCE);
+            let side = 1u32 << s.depth();
+            for _ in 0..300 {
+                let (iu, iv) = (
+                    (rng.next_f64() * side as f64) as u32,
+                    (rng.next_f64() * side as f64) as u32,
+                );
+                let (iu, iv) = (iu.min(side - 1), iv.min(side - 1));
+                let h = 1.0 / side as f64;
+                let (u, v) = (
+                    (iu as f64 + rng.next_f64()) * h,
+                    (iv as f64 + rng.next_f64()) * h,
+                );
+                let target = patch.eval(u, v);
+                let distance = 10f64.powf(-3.0 + 4.0 * rng.next_f64());
+                let origin = target + distance * rng.unit_vector();
+                let frame = RayFrame::new(&Ray::new(origin, target - origin)).unwrap();
+                assert!(
+                    !s.leaf_misses(&frame, iu, iv),
+                    "leaf ({iu}, {iv}) at ({u}, {v}) from {origin}"
+                );
+            }
+        }
+        let bounds = crate::test_util::model_bounds(&teapot);
+        let rays = crate::test_util::random_rays(&bounds, 3000, 29);
+        let mut work = Work::default();
+        let (mut rootless, mut proved) = (0, 0);
+        for patch in &teapot {
+            let s = SubdivisionIntersector::new(patch, DEFAULT_TOLERANCE);
+            let side = 1u32 << s.depth();
+            for ray in &rays {
+                let frame = RayFrame::new(ray).unwrap();
+                for k in 0..side * side {
+                    let (iu, iv) = (k % side, k / side);
+                    let Some((_, a, b)) = s.leaf_start(&frame, iu, iv) else {
+                        continue;
+                    };
+                    if s.leaf_root(&frame, iu, iv, (a, b), true, &mut work)
+                        .is_some()
+                    {
+                        continue;
+                    }
+                    rootless += 1;
+                    proved += s.leaf_misses(&frame, iu, iv) as u32;
+                }
+            }
+        }
+        // Measured: 133 of 173.
+        assert!(
+            rootless > 100 && 2 * proved > rootless,
+            "{proved} of {rootless}"
+        );
     }
 
     #[test]
