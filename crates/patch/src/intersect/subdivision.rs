@@ -69,6 +69,17 @@ const CONE_MARGIN: f64 = 0.05;
 /// 2 309 instructions per camera ray, 5 levels 2 308.
 const MISS_PROOF_LEVELS: u32 = 4;
 
+/// Newton steps on the bilinear patch of a leaf's corners for the start of Newton on the
+/// patch (`leaf_start`). The bilinear patch differs from the leaf by its flatness (~1e-4 of
+/// the patch size on the tea set), which the first step on the patch removes whatever the
+/// start's own error below that: bench view 256×192, evaluations of S per camera ray with
+/// 0 / 1 / 2 / 3 steps 1.42 / 1.177 / 1.178 / 1.179, instructions per camera ray with 1 / 2 /
+/// 3 steps 2 275 / 2 288 / 2 309; shaded `scenes/teapot.toml --quick` (ambient occlusion
+/// and shadow rays) 21 794 / 22 020 / 22 365 per pixel. The one workload measured where
+/// more steps pay: rays from inside the closed blob of the accuracy battery, 4.72 / 3.75 /
+/// 3.57 evaluations per ray.
+const BILINEAR_START_STEPS: usize = 1;
+
 const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 1;
 
 /// One patch with its cached quadtree of sub-patch bounds.
@@ -382,9 +393,9 @@ impl SubdivisionIntersector {
     /// plus the ray origin's.
     ///
     /// Otherwise returns a lower bound on the leaf's t (for ordering and pruning) and the
-    /// leaf-local (s, t) ∈ [0, 1]² where the bilinear patch's
-    /// projection comes closest to the ray's trace (three Newton steps on it from the
-    /// centre, clamped to the leaf).
+    /// leaf-local (s, t) ∈ [0, 1]² where the bilinear patch's projection meets the ray's
+    /// trace, approximately: [`BILINEAR_START_STEPS`] Newton steps on it from the centre,
+    /// clamped to the leaf.
     #[inline]
     fn leaf_start(&self, frame: &RayFrame, iu: u32, iv: u32) -> Option<(f64, f64, f64)> {
         let side = 1usize << self.depth;
@@ -451,7 +462,7 @@ impl SubdivisionIntersector {
             DVec2::new(x[3], y[3]),
         ];
         let (mut s, mut t) = (0.5, 0.5);
-        for _ in 0..3 {
+        for _ in 0..BILINEAR_START_STEPS {
             let b = (1.0 - t) * ((1.0 - s) * p[0] + s * p[1]) + t * ((1.0 - s) * p[2] + s * p[3]);
             let bs = (1.0 - t) * (p[1] - p[0]) + t * (p[3] - p[2]);
             let bt = (1.0 - s) * (p[2] - p[0]) + s * (p[3] - p[1]);
