@@ -323,6 +323,19 @@ impl WatertightRay4 {
     }
 }
 
+/// Barycentrics `[1 − b₁ − b₂, b₁, b₂]` moved into the closed triangle: negative ones to
+/// zero, then scaled so that b₁ + b₂ ≤ 1 (a point outside the triangle goes to its boundary,
+/// one inside stays).
+fn clamp_to_triangle(b1: f64, b2: f64) -> [f64; 3] {
+    let (mut b1, mut b2) = (b1.max(0.0), b2.max(0.0));
+    let sum = b1 + b2;
+    if sum > 1.0 {
+        b1 /= sum;
+        b2 /= sum;
+    }
+    [1.0 - b1 - b2, b1, b2]
+}
+
 /// The bound δt·|det| on the rounding error of t·det (PBR 4th ed., §6.8.4), per lane, from
 /// the largest magnitudes of the sheared x', y', raw z, scaled z' = shear_z·z, and of the
 /// edge functions, with the f32 error bounds of the sheared coordinates and edge functions.
@@ -372,11 +385,18 @@ impl LaneHit {
     /// det = (d × e₂)·e₁, b₁ = (d × e₂)·s / det, b₂ = (s × e₁)·d / det,
     /// t = (s × e₁)·e₂ / det, with the f32 answers kept if det is 0 (edge-on).
     ///
+    /// - The f64 barycentrics of a ray the f32 test let through near an edge may lie
+    ///   outside the triangle, by up to the f32 error over the cosine of the ray's angle to
+    ///   the plane (1.5e-5 of the teaspoon's size for a primary ray at cos 0.03). There the
+    ///   plane of the triangle is not the surface: at a crease the neighbour triangle the
+    ///   ray really crosses lies below the point, by more than the offset of a spawned ray,
+    ///   which then hits it again. So they are clamped to the triangle first
+    ///   (`tests/self_intersection.rs` found two such rays in 100 000 before).
     /// - `point = p₀ + b₁ e₁ + b₂ e₂`: an affine combination for any b₁, b₂, so before
     ///   rounding it lies exactly in the triangle's plane, whatever the barycentrics' own
-    ///   error (which only moves it within the plane). Each term passes through at most four
-    ///   f64 roundings (difference, product, two sums), so per axis
-    ///   |error| ≤ γ₄ (|p₀| + |b₁ e₁| + |b₂ e₂|).
+    ///   error (which only moves it within the plane), and in the closed triangle. Each term
+    ///   passes through at most four f64 roundings (difference, product, two sums), so per
+    ///   axis |error| ≤ γ₄ (|p₀| + |b₁ e₁| + |b₂ e₂|).
     /// - The f32 test traces a ray from its origin rounded to f32, up to 2⁻²⁴ of its largest
     ///   coordinate away. A ray spawned at this point, offset by `error` (pbrt's
     ///   `OffsetRayOrigin`), is rounded the same way before its f32 test; for it to start on
@@ -401,13 +421,14 @@ impl LaneHit {
             let b = self.barycentric();
             (f64::from(self.t), b[1], b[2])
         };
+        let [_, b1, b2] = clamp_to_triangle(b1, b2);
         let (w1, w2) = (b1 * e1, b2 * e2);
         let point = p0 + w1 + w2;
         let origin_rounding = f64::from(f32::EPSILON) * point.abs().max_element();
         let error = gamma(4) * (p0.abs() + w1.abs() + w2.abs()) + DVec3::splat(origin_rounding);
         TriangleHit {
             t: t.max(ray.t_min).min(ray.t_max),
-            barycentric: [1.0 - b1 - b2, b1, b2],
+            barycentric: [(1.0 - b1 - b2).max(0.0), b1, b2],
             point,
             error,
         }
@@ -708,6 +729,31 @@ mod tests {
         let quad = Triangle4::new(&pair).unwrap();
         let on_edge = down(DVec3::new(0.5, 0.5, 1.0));
         assert_eq!(on_edge.lanes(&quad, f32::INFINITY).mask, 0b11);
+    }
+
+    /// A hit record made for a ray that passes just outside the triangle (as the f32 test
+    /// may let through near an edge) puts the point on the triangle's boundary, not on the
+    /// plane beyond it.
+    #[test]
+    fn hit_records_stay_on_the_triangle() {
+        let corners = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        let found = LaneHit {
+            lane: 0,
+            t: 1.0,
+            edges: [0.5, 0.5, 0.0],
+        };
+        for (x, y, want) in [
+            (-1e-3, 0.5, DVec3::new(0.0, 0.5, 0.0)),
+            (0.5, 0.5 + 1e-3, DVec3::new(0.5, 0.501, 0.0) / 1.001),
+            (0.25, 0.25, DVec3::new(0.25, 0.25, 0.0)),
+        ] {
+            let ray = Ray::new(DVec3::new(x, y, 1.0), -DVec3::Z);
+            let record = found.triangle_hit(&ray, corners);
+            assert!((record.point - want).length() < 1e-12, "{record:?}");
+            assert!(record.barycentric.iter().all(|b| *b >= 0.0));
+            assert!((record.barycentric.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+            assert_eq!(record.t, 1.0);
+        }
     }
 
     /// The interval: hits before t_min or beyond t_max are not reported, hits on the
