@@ -491,11 +491,11 @@ impl SubdivisionIntersector {
     /// for a root strictly before it, and, where that model is degenerate or the ray is
     /// nearly tangent (|cos θ| < [`MIN_TWIN_COS`]), so does deflated Newton from the leaf's
     /// centre and quarter points. Where the model puts the twin behind the root (its t ≥ the
-    /// root's) and the ray is not nearly tangent, there is no search: on the bench view
-    /// (1024×768) that is 18 668 of 20 750 searches and 145 334 evaluations of S, none of
-    /// which found a twin (all 95 twins came from starts the model put in front); 1.49 →
-    /// 1.36 evaluations per camera ray, images identical. Occlusion queries (`any_hit`) take
-    /// the first root.
+    /// root's) there is no search: on the bench view (1024×768) that is 19 590 of 20 750
+    /// searches and ~180 000 evaluations of S, none of which found a twin (all 95 twins came
+    /// from searches where the model put the twin in front); with the model's start only
+    /// skipped, 1.49 → 1.36 evaluations per camera ray, with the leaf starts too (after the
+    /// other changes of this session) 1.177 → 1.122; images identical. Occlusion queries (`any_hit`) take the first root.
     ///
     /// The model alone finds nearly every twin, and the leaf starts cost ~35 evaluations of
     /// S when they fail, which they nearly always do: on the view of
@@ -545,13 +545,12 @@ impl SubdivisionIntersector {
         let wide = ParamRegion::around(u0, u0 + h, v0, v0 + h, 2.0 * LEAF_MARGIN);
         let model = newton::twin_start(&self.patch, frame, &root);
         let exhaustive = model.is_none() || cos.is_nan() || cos < MIN_TWIN_COS;
-        // Where the model puts the twin behind the root, Newton from its start has never
-        // found one before it (bench view, 1024×768: 18 668 such searches, 145 334
-        // evaluations of S, none found; the 95 twins found all came from starts the model
-        // put in front).
+        // Where the model puts the twin behind the root, no start has found one before it
+        // (bench view, 1024×768: 18 668 such searches with the model's start, 145 334
+        // evaluations of S, and 922 with the leaf starts too, 37 000 more: none found; the
+        // 95 twins found all came from searches where the model put the twin in front).
         if let Some(twin) = model
             && twin.t >= root.t
-            && !exhaustive
         {
             return Some(root);
         }
