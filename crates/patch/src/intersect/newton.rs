@@ -102,8 +102,6 @@ pub struct RayFrame {
     pub dir: DVec3,
     /// ‖dir‖.
     pub dir_length: f64,
-    /// `1 / dir` per component (±∞ for zero components), for slab tests.
-    pub inv_dir: DVec3,
     /// `dir / ‖dir‖²`, so that `t = t_axis·(p − o)`.
     pub t_axis: DVec3,
     pub n1: DVec3,
@@ -133,7 +131,6 @@ impl RayFrame {
             origin: ray.origin,
             dir: ray.dir,
             dir_length,
-            inv_dir: ray.dir.recip(),
             t_axis: ray.dir / len2,
             n1,
             n2,
@@ -361,26 +358,28 @@ fn refine_deflated(
         work.newton_iterations += 1;
         Residual::at(patch, frame, u, v)
     };
-    // The line search and the stall test measure ‖f‖, or ‖f‖/‖x − q‖ when deflating.
-    let merit = |r: &Residual, u: f64, v: f64| match deflate {
-        Some((qu, qv)) => r.norm / (u - qu).hypot(v - qv),
-        None => r.norm,
+    // The line search and the stall test measure ‖f‖, or ‖f‖/‖x − q‖ when deflating,
+    // compared squared (no square root or hypot per iteration).
+    let merit2 = |r: &Residual, u: f64, v: f64| match deflate {
+        Some((qu, qv)) => r.norm2 / ((u - qu) * (u - qu) + (v - qv) * (v - qv)),
+        None => r.norm2,
     };
+    let threshold2 = threshold * threshold;
     let (mut u, mut v) = region.clamp(u0, v0);
     let mut current = evaluate(u, v, work)?;
     *nearest = Some((current.f1, current.f2));
-    // The merit of `current`, kept rather than recomputed (a hypot when deflating).
-    let mut current_merit = merit(&current, u, v);
+    // The squared merit of `current`, kept rather than recomputed.
+    let mut current_merit2 = merit2(&current, u, v);
     let mut stalled = 0;
     loop {
-        if current.norm <= threshold {
+        if current.norm2 <= threshold2 {
             let n = current.d.du.cross(current.d.dv);
             return Some(NewtonRoot {
                 u,
                 v,
                 t: frame.t_axis.dot(current.d.point - frame.origin),
                 point: current.d.point,
-                residual: current.norm,
+                residual: current.norm2.sqrt(),
                 cos_incidence: n.dot(frame.t_axis) * frame.dir_length / n.length(),
                 tangent_cross: Some(n),
             });
@@ -414,12 +413,12 @@ fn refine_deflated(
         // Backtracking: near a fold (where the ray grazes the surface) the full step can
         // overshoot to the far side of the fold; halve it until the residual decreases.
         let mut lambda = 1.0;
-        let (next_u, next_v, next, next_merit) = loop {
+        let (next_u, next_v, next, next_merit2) = loop {
             let (cu, cv) = region.clamp(u + lambda * du, v + lambda * dv);
             let candidate = evaluate(cu, cv, work)?;
-            let candidate_merit = merit(&candidate, cu, cv);
-            if candidate_merit < current_merit {
-                break (cu, cv, candidate, candidate_merit);
+            let candidate_merit2 = merit2(&candidate, cu, cv);
+            if candidate_merit2 < current_merit2 {
+                break (cu, cv, candidate, candidate_merit2);
             }
             lambda *= 0.5;
             if lambda < MIN_DAMPING
@@ -432,7 +431,7 @@ fn refine_deflated(
         };
         // Near a simple root the residual falls quadratically; failing to halve it three
         // times running means a near miss, not a root.
-        if next_merit > 0.5 * current_merit {
+        if next_merit2 > 0.25 * current_merit2 {
             stalled += 1;
             if stalled == STALL_LIMIT {
                 return None;
@@ -440,7 +439,7 @@ fn refine_deflated(
         } else {
             stalled = 0;
         }
-        (u, v, current, current_merit) = (next_u, next_v, next, next_merit);
+        (u, v, current, current_merit2) = (next_u, next_v, next, next_merit2);
         *nearest = Some((current.f1, current.f2));
     }
 }
@@ -503,7 +502,8 @@ struct Residual {
     d: PatchPoint,
     f1: f64,
     f2: f64,
-    norm: f64,
+    /// ‖f‖².
+    norm2: f64,
 }
 
 impl Residual {
@@ -513,9 +513,10 @@ impl Residual {
         let w = d.point - frame.origin;
         let f1 = frame.n1.dot(w);
         let f2 = frame.n2.dot(w);
-        let norm = (f1 * f1 + f2 * f2).sqrt();
-        // A square root is ≥ 0 or NaN: finite exactly when below ∞ (one compare).
-        (norm < f64::INFINITY).then_some(Self { d, f1, f2, norm })
+        let norm2 = f1 * f1 + f2 * f2;
+        // A sum of squares is ≥ 0 or NaN: finite exactly when below ∞ (one compare). (It
+        // overflows for ‖f‖ beyond ~1e154, far outside any scene.)
+        (norm2 < f64::INFINITY).then_some(Self { d, f1, f2, norm2 })
     }
 }
 

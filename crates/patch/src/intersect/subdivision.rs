@@ -795,9 +795,12 @@ impl SubdivisionIntersector {
             return self.leaf(frame, iu, iv, any_hit, work);
         }
         work.nodes_visited += 1;
+        // Only inner nodes need it: the renderer's leaves under its own BVH never do.
+        let inv_dir = frame.dir.recip();
         let t_near = slab(
             self.node_box(level, iu, iv),
             frame,
+            inv_dir,
             frame.t_min,
             frame.t_max,
         )?;
@@ -844,8 +847,14 @@ impl SubdivisionIntersector {
                     self.leaf_start(&frame.with_t_max(t_max), iu, iv)
                         .map(|(t, s, r)| (t, (s, r)))
                 } else {
-                    slab(self.node_box(level, iu, iv), frame, frame.t_min, t_max)
-                        .map(|t| (t, (0.5, 0.5)))
+                    slab(
+                        self.node_box(level, iu, iv),
+                        frame,
+                        inv_dir,
+                        frame.t_min,
+                        t_max,
+                    )
+                    .map(|t| (t, (0.5, 0.5)))
                 };
                 if let Some((t, start)) = entry {
                     children[count] = (t, iu, iv, start);
@@ -972,14 +981,14 @@ fn depth_for(patch: &BezierPatch, tolerance: f64, max_depth: u32) -> u32 {
 }
 
 /// The entry distance of the ray into `b` within [t0, t1], by the slab test with the far
-/// distance scaled by 1 + 2γ₃ (as in [`Aabb::intersect_ray`], with the frame's precomputed
-/// reciprocal direction).
+/// distance scaled by 1 + 2γ₃ (as in [`Aabb::intersect_ray`]; `inv_dir` = 1/d per
+/// component, ±∞ for zero components, computed once per traversal).
 #[inline]
-fn slab(b: &Box32, frame: &RayFrame, mut t0: f64, mut t1: f64) -> Option<f64> {
+fn slab(b: &Box32, frame: &RayFrame, inv_dir: DVec3, mut t0: f64, mut t1: f64) -> Option<f64> {
     let scale = 1.0 + 2.0 * crate::gamma(3);
     for axis in 0..3 {
-        let a = (b.min[axis] as f64 - frame.origin[axis]) * frame.inv_dir[axis];
-        let c = (b.max[axis] as f64 - frame.origin[axis]) * frame.inv_dir[axis];
+        let a = (b.min[axis] as f64 - frame.origin[axis]) * inv_dir[axis];
+        let c = (b.max[axis] as f64 - frame.origin[axis]) * inv_dir[axis];
         // NaN is 0·∞: the direction is parallel to this slab and the origin lies on one of
         // its planes, so the ray is inside the slab for every t.
         let (near, far) = if a.is_nan() || c.is_nan() {
