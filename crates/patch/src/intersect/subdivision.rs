@@ -630,7 +630,9 @@ impl SubdivisionIntersector {
             if lo.x > margin || lo.y > margin || hi.x < -margin || hi.y < -margin {
                 continue;
             }
-            // NaN boxes fall through to here and are never pruned.
+            // min and max skip NaN, but NaN projections need a NaN control point, on which
+            // Newton never converges either; an infinite one makes the margin infinite, and
+            // nothing is pruned.
             if level == MISS_PROOF_LEVELS {
                 return false;
             }
