@@ -777,14 +777,22 @@ impl Accel {
             Primitives::Subdivision(set) => Self::intersect_exact(&self.bvh, set, ray, work),
             Primitives::Clipping(set) => Self::intersect_exact(&self.bvh, set, ray, work),
             Primitives::Triangles(set) => {
-                let wt = WatertightRay4::new(ray)?;
+                if !ray.is_valid() {
+                    return None;
+                }
                 let (box_ray, box_t_max) = Self::box_ray(ray)?;
+                // Prepared at the first leaf, as the exact methods' frame
+                // ([`Accel::intersect_exact`]): 114 instructions per ray, 1 402 → 1 344.
+                let mut wt = None;
                 let mut best: Option<(usize, LaneHit)> = None;
                 // The f32 test's interval ends at the ray's t_max rounded up (the f64 t of
                 // the hit record is kept within the ray's interval), then at the nearest
                 // hit's f32 t.
                 let mut t_max = box_t_max;
                 self.bvh.traverse(&box_ray, box_t_max, |slot| {
+                    let Some(wt) = wt.get_or_insert_with(|| WatertightRay4::new(ray)) else {
+                        return Visit::Miss;
+                    };
                     let quad = &set.quads[slot];
                     work.triangles_tested += quad.count() as u64;
                     match wt.nearest(quad, t_max) {
@@ -805,8 +813,8 @@ impl Accel {
     /// The closest hit on the primitives of an exact method.
     ///
     /// The ray's frame is made when the traversal first reaches a leaf: on the teapot's
-    /// bench view about half the camera rays reach none, and the frame was 136 of the
-    /// subdivision method's 2 323 instructions per ray.
+    /// bench view 71 % of the camera rays reach none (73 % miss the teapot), and the frame
+    /// was 136 of the subdivision method's 2 323 instructions per ray.
     fn intersect_exact<P: ExactPrimitives>(
         bvh: &WideBvh,
         set: &P,
@@ -861,13 +869,17 @@ impl Accel {
             Primitives::Subdivision(set) => self.hits_exact(set, ray, work),
             Primitives::Clipping(set) => self.hits_exact(set, ray, work),
             Primitives::Triangles(set) => {
-                let Some(wt) = WatertightRay4::new(ray) else {
+                if !ray.is_valid() {
                     return false;
-                };
+                }
                 let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
                     return false;
                 };
+                let mut wt = None;
                 self.bvh.traverse_any(&box_ray, box_t_max, |slot| {
+                    let Some(wt) = wt.get_or_insert_with(|| WatertightRay4::new(ray)) else {
+                        return false;
+                    };
                     let quad = &set.quads[slot];
                     work.triangles_tested += quad.count() as u64;
                     wt.hits_any(quad, box_t_max)
