@@ -832,7 +832,9 @@ impl Accel {
             let Some(frame) = frame.get_or_insert_with(|| RayFrame::new(ray)) else {
                 return Visit::Miss;
             };
-            match set.find(slot, &frame.with_t_max(t_max), best.as_ref(), false, work) {
+            // In place: a copy of the frame per leaf was a `memcpy` call.
+            frame.t_max = t_max;
+            match set.find(slot, frame, best.as_ref(), false, work) {
                 // The intersectors honour [t_min, t_max]; the traversal does not know t_min.
                 Some(found) if P::t(&found) >= ray.t_min && P::t(&found) <= t_max => {
                     t_max = P::t(&found);
