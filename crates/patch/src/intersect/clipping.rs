@@ -34,6 +34,16 @@
 //! went from 5 606 to 3 185 instructions per camera ray (callgrind), and the accuracy
 //! battery's errors fell (teapot p99.9 7.6e-10 → 1.1e-11, see [`EARLY_POLISH`]).
 //!
+//! **Pretest.** Before the whole net is projected, the four corners are (see [`Pretest`]):
+//! the patch lies within its precomputed flatness of the corners' hull, so a ray outside
+//! that hull's box or beyond one of its edges (grown by the flatness) misses, and a cone
+//! test on precomputed bounds of the net's differences proves a single root for most rays,
+//! which then go to Newton from the same affine start as the early handover below. On the
+//! 1024×768 bench view, of the 426 000 pieces the renderer's rays visit, the box of the
+//! whole projected net rejected 49 000, and 111 000 more misses took clips; with the
+//! pretest the render loop went from 2 989 to 2 332 instructions per camera ray (256×192,
+//! callgrind), with bit-identical hits.
+//!
 //! **Rounding.** The hull test is made conservative: every distance is widened by a bound
 //! on its rounding error (projection: γ₆·‖P − o‖; each de Casteljau restriction in place:
 //! γ₆ₖ times the largest distance, for a curve of degree k, accumulated over the clips of
@@ -116,6 +126,190 @@ pub struct ClippingIntersector {
     early: NewtonTolerance,
     bounds: Aabb,
     diagonal: f64,
+    /// Ray-independent data of the tests made before the net is projected.
+    pretest: Pretest,
+}
+
+/// What [`ClippingIntersector::intersect_in_frame`] tests before projecting the whole net:
+/// a bound of the patch by its corners, and a cone test for a single root.
+///
+/// **Corner bound.** Every control point lies within `flatness` (Euclidean) of the bilinear
+/// interpolation of the four corners at its grid position (i/n, j/m), and those interpolants
+/// are convex combinations of the corners; so the patch, inside the convex hull of its
+/// control points, lies within `flatness` of the corners' hull. Projected into the ray frame
+/// (1-Lipschitz), the ray can meet it only if the origin lies in the box of the four
+/// projected corners grown by `flatness` (and t by `flatness / ‖d‖`), plus the projection's
+/// rounding.
+///
+/// **Single-root cone.** The test of [`single_root`] in three dimensions: the differences of
+/// consecutive control points along u lie in the ball of centre ā, radius r_a around their
+/// box (along v: b̄, r_b), and the projection Π into the ray's plane gives
+/// det(Πa, Πb) = d̂·(a × b), so |det(Πa, Πb)| ≥ |d̂·(ā × b̄)| − (r_a‖b̄‖ + r_b‖ā‖ + r_a·r_b)
+/// for every a, b of the balls: where that is positive for the ray's direction the distance
+/// patch vanishes at most once. It is weaker than the projected test (the balls hold the
+/// differences' spread along the ray too) but costs one dot product per ray; where it
+/// fails, the projected test decides as before.
+#[derive(Clone, Copy, Debug)]
+struct Pretest {
+    /// Corner indices in the point array: (0, 0), (0, m), (n, 0), (n, m) as (v, u).
+    corners: [usize; 4],
+    /// Bound on ‖Pᵢⱼ − bilinear(corners)(j/m, i/n)‖, rounded up.
+    flatness: f64,
+    /// `None` where there is no cone (a degree 0 direction) or it is not finite.
+    cone: Option<SingleRootCone>,
+}
+
+impl Pretest {
+    fn new(patch: &BezierPatch) -> Self {
+        let (m, n) = (patch.degree_u(), patch.degree_v());
+        let w = m + 1;
+        let points = patch.points();
+        let corners = [0, m, n * w, n * w + m];
+        // The largest ‖P‖, for the rounding of everything computed from the points.
+        let magnitude = points.iter().map(|p| p.length()).fold(0.0, f64::max);
+        // BezierPatch::flatness is the largest distance to the corners' bilinear
+        // interpolation. Its rounding: the grid position (1 ulp), three lerps (3 operations
+        // each) of values bounded by `magnitude`, the difference and the norm; γ₁₆ of the
+        // magnitude covers them with room to spare.
+        let flatness = patch.flatness() * (1.0 + gamma(4)) + gamma(16) * magnitude;
+
+        let mut cone = None;
+        if m > 0 && n > 0 {
+            let u_diffs = (0..=n)
+                .flat_map(|i| (0..m).map(move |j| points[i * w + j + 1] - points[i * w + j]));
+            let v_diffs = (0..n)
+                .flat_map(|i| (0..=m).map(move |j| points[(i + 1) * w + j] - points[i * w + j]));
+            let centre = |diffs: &mut dyn Iterator<Item = DVec3>| {
+                let (lo, hi) = diffs.fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(l, h), d| {
+                    (l.min(d), h.max(d))
+                });
+                0.5 * (lo + hi)
+            };
+            let a = centre(&mut u_diffs.clone());
+            let b = centre(&mut v_diffs.clone());
+            // The piece's frame: along ā, across it in the tangent plane, and the normal.
+            let normal = a.cross(b).normalize();
+            let along = a.normalize();
+            let axes = [along, normal.cross(along), normal];
+            // Half-extents of the differences around their centre in that frame. The
+            // differences are rounded by ε of the points' magnitude each, the frame is
+            // orthonormal up to a few ulps, and the extents are rounded by a few ulps of the
+            // differences' size.
+            let extents = |diffs: &mut dyn Iterator<Item = DVec3>, centre: DVec3| {
+                let (h, size) = diffs.fold((DVec3::ZERO, 0.0f64), |(h, size), d| {
+                    let e = d - centre;
+                    let local = DVec3::new(axes[0].dot(e), axes[1].dot(e), axes[2].dot(e)).abs();
+                    (h.max(local), size.max(e.length()))
+                });
+                h + DVec3::splat(2.0 * gamma(2) * magnitude + gamma(8) * (size + centre.length()))
+            };
+            let a_extent = extents(&mut u_diffs.clone(), a);
+            let b_extent = extents(&mut v_diffs.clone(), b);
+            let c = SingleRootCone::new(a, b, axes, a_extent, b_extent);
+            if a.is_finite()
+                && b.is_finite()
+                && axes.iter().all(|e| e.is_finite())
+                && a_extent.is_finite()
+                && b_extent.is_finite()
+            {
+                cone = Some(c);
+            }
+        }
+        Self {
+            corners,
+            flatness,
+            cone,
+        }
+    }
+
+    /// Whether the distance patch of a ray with this frame provably vanishes at most once.
+    #[inline]
+    fn single_root(&self, frame: &RayFrame) -> bool {
+        self.cone.as_ref().is_some_and(|c| c.single_root(frame))
+    }
+}
+
+/// The single-root test of [`Pretest`]: [`single_root`] with the differences of
+/// consecutive control points bounded before projection. The differences along u lie in the
+/// box of centre ā and half-extents `a_extent` in the piece's frame `axes` (ā's direction,
+/// the tangent across it, the normal ā × b̄); its projection into the ray's plane lies in the
+/// 2-D box of centre Πā and half-extents Σₖ hₖ·|Π eₖ| (per coordinate), and so in the disc
+/// around Πā of that box's half-diagonal: the disc of [`single_root`], from ten dot products
+/// instead of the projected net. It is nearly as tight: a ray near the normal hardly sees
+/// the differences' spread along it (the curvature), an oblique one sees the tangent plane
+/// foreshortened, as the projected differences are.
+#[derive(Clone, Copy, Debug)]
+struct SingleRootCone {
+    a: DVec3,
+    b: DVec3,
+    axes: [DVec3; 3],
+    a_extent: DVec3,
+    b_extent: DVec3,
+    /// (‖ā‖, ‖b̄‖).
+    lengths: (f64, f64),
+    /// ‖ā × b̄‖.
+    area: f64,
+    /// The slack of the quick test: r_a‖b̄‖ + r_b‖ā‖ + r_a·r_b plus rounding, with the
+    /// boxes' half-diagonals r_a, r_b.
+    quick_slack: f64,
+}
+
+impl SingleRootCone {
+    fn new(a: DVec3, b: DVec3, axes: [DVec3; 3], a_extent: DVec3, b_extent: DVec3) -> Self {
+        let (la, lb) = (a.length(), b.length());
+        let (ra, rb) = (a_extent.length(), b_extent.length());
+        Self {
+            a,
+            b,
+            axes,
+            a_extent,
+            b_extent,
+            lengths: (la, lb),
+            area: a.cross(b).length(),
+            quick_slack: (ra * lb + rb * la + ra * rb) * (1.0 + gamma(4))
+                + 16.0 * f64::EPSILON * (la + ra) * (lb + rb),
+        }
+    }
+
+    /// First the quick test, which bounds every projected length by the 3-D one: with
+    /// d̂·(ā × b̄) = ‖ā × b̄‖ cos θ, one dot product. It holds for most rays near the normal;
+    /// where it fails, the projected boxes decide.
+    #[inline]
+    fn single_root(&self, frame: &RayFrame) -> bool {
+        let cos = frame.dir.dot(self.axes[2]).abs() / frame.dir_length;
+        self.area * cos > self.quick_slack || self.projected(frame)
+    }
+
+    #[inline]
+    fn projected(&self, frame: &RayFrame) -> bool {
+        let project = |v: DVec3| DVec2::new(frame.n1.dot(v), frame.n2.dot(v));
+        let e = self.axes.map(|axis| project(axis).abs());
+        // The disc radius of a box of half-extents h: the projections of the unit axes are
+        // rounded by γ₃ per coordinate, the sums and the norm by a few ulps.
+        let radius = |h: DVec3| {
+            (e[0] * h.x + e[1] * h.y + e[2] * h.z).length() * (1.0 + gamma(8))
+                + gamma(4) * 2.0 * (h.x + h.y + h.z)
+        };
+        let (a, b) = (project(self.a), project(self.b));
+        let (ra, rb) = (radius(self.a_extent), radius(self.b_extent));
+        let (la, lb) = (a.length(), b.length());
+        // As in single_root: the last term bounds the rounding of the projections (a few
+        // ulps of ‖ā‖ and ‖b̄‖, not of their projections), of the determinant and of the
+        // slack.
+        a.perp_dot(b).abs() - (ra * lb + rb * la + ra * rb)
+            > 16.0 * f64::EPSILON * (self.lengths.0 + ra) * (self.lengths.1 + rb)
+    }
+}
+
+/// The outcome of [`ClippingIntersector::pretest`].
+enum Pretested {
+    /// The ray provably misses the patch (in the frame's interval).
+    Miss,
+    /// The patch's only root.
+    Hit(NewtonRoot),
+    /// Undecided: clip. `handed_over` when the early handover to Newton on the whole patch
+    /// was already tried (and failed), so that clipping does not try it again.
+    Clip { handed_over: bool },
 }
 
 /// A parameter direction of the patch.
@@ -284,6 +478,7 @@ impl ClippingIntersector {
             early,
             bounds: net.padded(slack),
             diagonal,
+            pretest: Pretest::new(patch),
         }
     }
 
@@ -313,28 +508,82 @@ impl ClippingIntersector {
         if !(self.diagonal > 0.0 && self.diagonal.is_finite()) {
             return None;
         }
+        let handed_over = match self.pretest(frame, work) {
+            Pretested::Miss => return None,
+            Pretested::Hit(root) => {
+                return Some(newton::hit_from_root(&self.patch, &self.tolerance, &root));
+            }
+            Pretested::Clip { handed_over } => handed_over,
+        };
         let frame = *frame;
         let count = self.patch.points().len();
         let root = if count <= 16 {
-            self.search_inline::<16>(&frame, any_hit, work)
+            self.search_inline::<16>(&frame, handed_over, any_hit, work)
         } else if count <= INLINE_POINTS {
-            self.search_inline::<INLINE_POINTS>(&frame, any_hit, work)
+            self.search_inline::<INLINE_POINTS>(&frame, handed_over, any_hit, work)
         } else {
             SCRATCH.with(|cell| match cell.try_borrow_mut() {
                 Ok(mut buf) => {
                     if buf.len() < 3 * count {
                         buf.resize(3 * count, DVec3::ZERO);
                     }
-                    self.search_in(&frame, split_nets(&mut buf[..3 * count]), any_hit, work)
+                    let nets = split_nets(&mut buf[..3 * count]);
+                    self.search_in(&frame, nets, handed_over, any_hit, work)
                 }
                 // Unreachable (the search never re-enters), but never panic over it.
                 Err(_) => {
                     let mut buf = vec![DVec3::ZERO; 3 * count];
-                    self.search_in(&frame, split_nets(&mut buf), any_hit, work)
+                    self.search_in(&frame, split_nets(&mut buf), handed_over, any_hit, work)
                 }
             })
         }?;
         Some(newton::hit_from_root(&self.patch, &self.tolerance, &root))
+    }
+
+    /// The tests made from the four corners before the whole net is projected (see
+    /// [`Pretest`]): a miss outside the corners' grown box, and, where the cone test proves a
+    /// single root, the early handover of the whole patch to Newton, as
+    /// [`Self::search_in`] would make it (the same start from the same projected corners).
+    fn pretest(&self, frame: &RayFrame, work: &mut Work) -> Pretested {
+        let points = self.patch.points();
+        let corners = self.pretest.corners.map(|k| frame.project(points[k]));
+        let dir_len = frame.dir_length;
+        // The projection's rounding bound, as for the whole net in `search_in`, with the
+        // corners' reach; one more ulp for the sums with it in the comparisons below.
+        let reach = corners
+            .iter()
+            .map(|q| q.truncate().length_squared() + (q.z * dir_len).powi(2))
+            .fold(0.0, f64::max)
+            .sqrt();
+        let pad_xy = gamma(7) * reach + self.pretest.flatness * (1.0 + f64::EPSILON);
+        let pad_t = (gamma(7) * reach + self.pretest.flatness * (1.0 + f64::EPSILON)) / dir_len
+            * (1.0 + gamma(2));
+        let lo = corners[0].min(corners[1]).min(corners[2].min(corners[3]));
+        let hi = corners[0].max(corners[1]).max(corners[2].max(corners[3]));
+        if lo.x > pad_xy
+            || hi.x < -pad_xy
+            || lo.y > pad_xy
+            || hi.y < -pad_xy
+            || lo.z - pad_t > frame.t_max
+            || hi.z + pad_t < frame.t_min
+            || separated_from_origin(corners.map(DVec3::truncate), pad_xy + gamma(8) * reach)
+        {
+            work.nodes_visited += 1;
+            return Pretested::Miss;
+        }
+        if !self.pretest.single_root(frame) {
+            return Pretested::Clip { handed_over: false };
+        }
+        let Some(start) = affine_root(corners.map(DVec3::truncate)) else {
+            return Pretested::Clip { handed_over: true };
+        };
+        match self.newton_from(frame, &Region::FULL, start, frame.t_max, work) {
+            Some(root) => {
+                work.nodes_visited += 1;
+                Pretested::Hit(root)
+            }
+            None => Pretested::Clip { handed_over: true },
+        }
     }
 
     /// The search with the nets in arrays of `N ≥ (m + 1)(n + 1)` points on the stack,
@@ -343,6 +592,7 @@ impl ClippingIntersector {
     fn search_inline<const N: usize>(
         &self,
         frame: &RayFrame,
+        handed_over: bool,
         any_hit: bool,
         work: &mut Work,
     ) -> Option<NewtonRoot> {
@@ -358,15 +608,17 @@ impl ClippingIntersector {
             spare: &mut spare[..count],
             projected: true,
         };
-        self.search_in(frame, nets, any_hit, work)
+        self.search_in(frame, nets, handed_over, any_hit, work)
     }
 
     /// Bézier clipping proper. Returns the closest root with t in the frame's interval (any
-    /// root if `any_hit`).
+    /// root if `any_hit`); `handed_over` when the early handover of the whole patch has
+    /// been tried already.
     fn search_in(
         &self,
         frame: &RayFrame,
         nets: Nets<'_>,
+        handed_over: bool,
         any_hit: bool,
         work: &mut Work,
     ) -> Option<NewtonRoot> {
@@ -425,7 +677,7 @@ impl ClippingIntersector {
         let mut stalled = [false; 2];
         let mut next_dir = if m > 0 { Dir::U } else { Dir::V };
         let mut newton_tried = false;
-        let mut single_tried = false;
+        let mut single_tried = handed_over;
         let mut clips = 0u64;
         // The box of `cur` when already known (it is the root's on the first step).
         let mut cur_box = Some(root_box);
@@ -448,7 +700,7 @@ impl ClippingIntersector {
                     single_tried = true;
                     // With no affine root in reach the model's root lies far outside: most
                     // likely a miss, which a clip rejects for less than a failed Newton costs.
-                    if let Some(start) = affine_root(cur, m, n)
+                    if let Some(start) = affine_root(corners(cur, m, n))
                         && let Some(r) =
                             self.newton_from(frame, &region, region.at(start), t_far, work)
                     {
@@ -822,6 +1074,33 @@ fn single_root(net: &[DVec3], m: usize, n: usize, pad: f64) -> bool {
     a.perp_dot(b).abs() - (ra * lb + rb * la + ra * rb) > 8.0 * f64::EPSILON * (la + ra) * (lb + rb)
 }
 
+/// Whether the normal of one of the four edges of the quadrilateral `corners` (in the order
+/// of [`corners`]) separates the origin from the corners' convex hull grown by `margin`
+/// (separating axes: the hull's extent along the normal is that of its vertices). The
+/// box test of the caller covers the coordinate axes; for the quadrilateral of a small piece
+/// seen at an angle (not aligned with the frame's axes) the edges separate much more tightly:
+/// they reject rays through the piece's box that meet a neighbour across a shared edge.
+/// `margin` includes the rounding of the side values: a few ulps of ‖e‖ times the corners'
+/// reach, which the caller adds.
+fn separated_from_origin([c00, c01, c10, c11]: [DVec2; 4], margin: f64) -> bool {
+    // Around the quadrilateral: each edge with the two corners off it.
+    [
+        (c00, c01, c10, c11),
+        (c01, c11, c00, c10),
+        (c11, c10, c01, c00),
+        (c10, c00, c11, c01),
+    ]
+    .into_iter()
+    .any(|(p, q, r, s)| {
+        let e = q - p;
+        // Side values relative to p (p and q are at 0): of the origin and of r and s.
+        let origin = -e.perp_dot(p);
+        let (sr, ss) = (e.perp_dot(r - p), e.perp_dot(s - p));
+        let grown = margin * e.length();
+        origin < sr.min(ss).min(0.0) - grown || origin > sr.max(ss).max(0.0) + grown
+    })
+}
+
 /// How far outside [0, 1]² (in local coordinates) the affine model's root may lie for an
 /// early handover to be tried; beyond it the ray most likely misses the region (or meets it
 /// at its edge, which clipping then finds). Measured on the 256×192 bench view: 0.5, 0.25,
@@ -832,12 +1111,7 @@ const AFFINE_REACH: f64 = 0.03;
 /// the region's centre, D ≈ c + (s − ½)·a + (t − ½)·b from its corner points, vanishes, in
 /// local coordinates clamped to [0, 1]² (the centre where that model is singular). Newton
 /// then starts about one quadratic step nearer the root than from the centre.
-fn affine_root(net: &[DVec3], m: usize, n: usize) -> Option<(f64, f64)> {
-    let w = m + 1;
-    let c00 = net[0].truncate();
-    let c01 = net[m].truncate();
-    let c10 = net[n * w].truncate();
-    let c11 = net[n * w + m].truncate();
+fn affine_root([c00, c01, c10, c11]: [DVec2; 4]) -> Option<(f64, f64)> {
     let c = 0.25 * (c00 + c01 + c10 + c11);
     let a = 0.5 * ((c01 - c00) + (c11 - c10));
     let b = 0.5 * ((c10 - c00) + (c11 - c01));
@@ -846,6 +1120,12 @@ fn affine_root(net: &[DVec3], m: usize, n: usize) -> Option<(f64, f64)> {
     let t = 0.5 - a.perp_dot(c) / det;
     let near = |x: f64| (-AFFINE_REACH..=1.0 + AFFINE_REACH).contains(&x);
     (near(s) && near(t)).then(|| (s.clamp(0.0, 1.0), t.clamp(0.0, 1.0)))
+}
+
+/// The distances (x, y) of the net's corners (0, 0), (0, m), (n, 0), (n, m) as (v, u).
+fn corners(net: &[DVec3], m: usize, n: usize) -> [DVec2; 4] {
+    let w = m + 1;
+    [0, m, n * w, n * w + m].map(|k| net[k].truncate())
 }
 
 /// Total length of the net's polygon legs along `dir`, in distance units (t scaled by ‖d‖).
@@ -1343,6 +1623,161 @@ mod tests {
             single > 500 && several > 100,
             "{single} single, {several} several"
         );
+    }
+
+    /// The renderer's pieces of the teapot: every patch halved three times (64 per patch).
+    fn teapot_pieces() -> Vec<BezierPatch> {
+        let patches =
+            crate::parse_bpt(include_str!("../../../../assets/teapot.bpt"), "teapot.bpt").unwrap();
+        patches
+            .iter()
+            .flat_map(|p| {
+                let mut grid = vec![p.clone()];
+                for level in 0..3 {
+                    grid = BezierPatch::halve_grid(&grid, 1 << level);
+                }
+                grid
+            })
+            .collect()
+    }
+
+    /// The full search without the pretest.
+    fn search_without_pretest(
+        clip: &ClippingIntersector,
+        frame: &RayFrame,
+        work: &mut Work,
+    ) -> Option<NewtonRoot> {
+        clip.search_inline::<16>(frame, false, false, work)
+    }
+
+    #[test]
+    fn pretest_never_rejects_a_piece_with_a_root() {
+        // Rays through a point of the piece from every direction (grazing ones included),
+        // from near and far, with the point at either end of the interval: never a miss;
+        // where the pretest finds the piece's only root, it is that point.
+        let pieces = teapot_pieces();
+        let mut rng = Rng(21);
+        let (mut hits, mut clipped) = (0, 0);
+        for piece in pieces.iter().step_by(3) {
+            let clip = ClippingIntersector::new(piece, DEFAULT_TOLERANCE);
+            let diag = piece.bounds().diagonal();
+            for _ in 0..12 {
+                let (u, v) = (rng.next(), rng.next());
+                let target = piece.eval(u, v);
+                let dir = rng.unit();
+                let distance = diag * 10f64.powf(rng.range(-2.0, 3.0));
+                let ray = Ray::new(target - distance * dir, dir);
+                let transversal = piece.normal(u, v).dot(dir).abs() > 0.3;
+                for (k, ray) in [
+                    ray,
+                    ray.with_interval(0.0, distance),
+                    ray.with_interval(distance, 1e300),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    let counted = (k == 0 && transversal) as u32;
+                    let frame = RayFrame::new(&ray).unwrap();
+                    let mut work = Work::default();
+                    match clip.pretest(&frame, &mut work) {
+                        Pretested::Miss => panic!("{ray:?} through S({u}, {v}) rejected"),
+                        Pretested::Hit(root) => {
+                            hits += counted;
+                            // The root lies within the tolerance of the ray, so it is the
+                            // target up to that over the sine of the incidence angle.
+                            let cos = root.cos_incidence.abs();
+                            let slack = 1e-8 * diag / cos.max(1e-3);
+                            assert!(
+                                (root.point - target).length() <= slack,
+                                "{ray:?}: root {root:?}, target S({u}, {v}) = {target}"
+                            );
+                        }
+                        Pretested::Clip { .. } => clipped += counted,
+                    }
+                }
+            }
+        }
+        // Most transversal rays through a piece are decided by the pretest (measured: 4 280
+        // hits, 1 393 clipped).
+        assert!(hits > 2 * clipped, "{hits} hits, {clipped} clipped");
+    }
+
+    #[test]
+    fn pretest_rejects_most_misses_and_only_misses() {
+        // Rays aimed at points beside a piece (offset along the normal, or past an edge):
+        // whatever the pretest rejects, the full search finds no root for either; and it
+        // rejects most of what the search misses.
+        let pieces = teapot_pieces();
+        let mut rng = Rng(22);
+        let (mut misses, mut rejected, mut net_box) = (0, 0, 0);
+        for piece in pieces.iter().step_by(3) {
+            let clip = ClippingIntersector::new(piece, DEFAULT_TOLERANCE);
+            let diag = piece.bounds().diagonal();
+            for _ in 0..12 {
+                let (u, v) = (rng.range(-0.3, 1.3), rng.range(-0.3, 1.3));
+                let (u, v) = (u.clamp(0.0, 1.0), v.clamp(0.0, 1.0));
+                let offset = rng.range(-0.3, 0.3) * diag * piece.normal(u, v)
+                    + rng.range(-0.3, 0.3) * diag * rng.unit();
+                let target = piece.eval(u, v) + offset;
+                let dir = rng.unit();
+                let distance = diag * 10f64.powf(rng.range(-1.0, 3.0));
+                let ray = Ray::new(target - distance * dir, dir);
+                let frame = RayFrame::new(&ray).unwrap();
+                let mut work = Work::default();
+                let found = search_without_pretest(&clip, &frame, &mut work);
+                // The search's first step rejects by the box of the whole projected net.
+                let by_net_box =
+                    found.is_none() && work.clip_iterations + work.newton_iterations == 0;
+                let pretested = clip.pretest(&frame, &mut work);
+                if matches!(pretested, Pretested::Miss) {
+                    rejected += 1;
+                    assert!(found.is_none(), "{ray:?} rejected, but {found:?}");
+                }
+                misses += found.is_none() as u32;
+                net_box += by_net_box as u32;
+            }
+        }
+        // More than the box of the whole projected net, which costs the projection
+        // (measured: 4 712 of 6 157 misses, 4 074 by the net's box).
+        assert!(
+            misses > 1000 && rejected > net_box,
+            "{rejected} of {misses} misses rejected, {net_box} by the net's box"
+        );
+    }
+
+    #[test]
+    fn pretest_cone_regions_hold_at_most_one_root() {
+        // Pieces of the wave, seen along x: wherever the cone test holds, at most one of the
+        // (bisected) roots h(u) = z lies in the piece's u interval.
+        let patch = wave();
+        let mut rng = Rng(23);
+        let (mut single, mut several) = (0, 0);
+        for _ in 0..4000 {
+            let z = rng.range(-0.45, 0.45);
+            let y = rng.range(0.0, 1.0);
+            let (ua, ub) = (rng.next(), rng.next());
+            let (u0, u1) = (ua.min(ub), ua.max(ub));
+            let (v0, v1) = (rng.range(0.0, y), rng.range(y, 1.0));
+            let piece = patch.sub_patch(u0, u1, v0, v1);
+            let frame = RayFrame::new(&Ray::new(DVec3::new(-1.0, y, z), DVec3::X)).unwrap();
+            let inside = wave_roots(z)
+                .into_iter()
+                .filter(|u| (u0..=u1).contains(u))
+                .count();
+            if Pretest::new(&piece).single_root(&frame) {
+                single += 1;
+                assert!(inside <= 1, "z {z}, u in [{u0}, {u1}]: {inside} roots");
+            } else if inside > 1 {
+                several += 1;
+            }
+        }
+        assert!(
+            single > 500 && several > 100,
+            "{single} single, {several} several"
+        );
+        // No cone at a collapsed edge.
+        let frame = RayFrame::new(&Ray::new(DVec3::new(0.1, 0.2, 5.0), -DVec3::Z)).unwrap();
+        assert!(!Pretest::new(&dome()).single_root(&frame));
     }
 
     #[test]
