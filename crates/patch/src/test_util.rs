@@ -211,6 +211,38 @@ impl Rng {
     }
 }
 
+/// Vertex (i, j) of [`bumpy_grid`]`(n)`: (i/n, j/n, x²/4 − y/2 + xy). For n a power of two
+/// up to 2⁷ every coordinate is dyadic with few bits, so exact in f32 as in f64.
+pub fn bumpy_grid_vertex(n: usize, i: usize, j: usize) -> DVec3 {
+    let cell = 1.0 / n as f64;
+    let (x, y) = (i as f64 * cell, j as f64 * cell);
+    DVec3::new(x, y, 0.25 * x * x - 0.5 * y + x * y)
+}
+
+/// A non-planar mesh of n×n cells over the unit square, each cut into two triangles along
+/// alternating diagonals, with the vertices of [`bumpy_grid_vertex`]: shared edges and
+/// vertices in every direction, for watertightness tests.
+pub fn bumpy_grid(n: usize) -> Vec<[DVec3; 3]> {
+    let vertex = |i, j| bumpy_grid_vertex(n, i, j);
+    let mut triangles = Vec::with_capacity(2 * n * n);
+    for i in 0..n {
+        for j in 0..n {
+            let (a, b, c, d) = (
+                vertex(i, j),
+                vertex(i + 1, j),
+                vertex(i + 1, j + 1),
+                vertex(i, j + 1),
+            );
+            if (i + j) % 2 == 0 {
+                triangles.extend([[a, b, c], [a, c, d]]);
+            } else {
+                triangles.extend([[a, b, d], [b, c, d]]);
+            }
+        }
+    }
+    triangles
+}
+
 /// `count` rays with unit directions from points on the sphere of radius 2R about the box
 /// centre (R the box's half diagonal) towards points uniform in the box: a mix of hits and
 /// misses seen from every side.

@@ -939,19 +939,24 @@ fn widen(c: &[Vec3; 3]) -> [DVec3; 3] {
 mod tests {
     use super::*;
 
+    /// The teapot as a scene object.
+    fn teapot() -> Object {
+        Object {
+            name: "teapot".into(),
+            patches: patchtrace_patch::test_util::load_asset("teapot"),
+            material: 0,
+            flip_normals: false,
+        }
+    }
+
     /// Every build (whole patches, sub-patches, clipping pieces) reports hits in the
     /// parameters of the model's patch: S(u, v) of that patch is the hit point, and the
     /// exact methods agree on t.
     #[test]
     fn hits_carry_the_patch_parameters_for_every_method() {
-        let patches = patchtrace_patch::test_util::load_asset("teapot");
-        let bounds = patchtrace_patch::test_util::model_bounds(&patches);
-        let object = Object {
-            name: "teapot".into(),
-            patches: patches.clone(),
-            material: 0,
-            flip_normals: false,
-        };
+        let object = teapot();
+        let patches = &object.patches;
+        let bounds = patchtrace_patch::test_util::model_bounds(patches);
         let rays = patchtrace_patch::test_util::random_rays(&bounds, 3000, 5);
         let build = |method| {
             let options = AccelOptions {
@@ -983,12 +988,7 @@ mod tests {
     /// of geometry and acceleration structure.
     #[test]
     fn subdivision_holds_the_teapot_in_a_megabyte() {
-        let object = Object {
-            name: "teapot".into(),
-            patches: patchtrace_patch::test_util::load_asset("teapot"),
-            material: 0,
-            flip_normals: false,
-        };
+        let object = teapot();
         let accel = Accel::build(
             std::slice::from_ref(&object),
             &AccelOptions::default(),
@@ -1007,14 +1007,9 @@ mod tests {
     /// triangle once, more than 60 % full.
     #[test]
     fn tessellation_matches_brute_force_triangles() {
-        let patches = patchtrace_patch::test_util::load_asset("teapot");
-        let bounds = patchtrace_patch::test_util::model_bounds(&patches);
-        let object = Object {
-            name: "teapot".into(),
-            patches: patches.clone(),
-            material: 0,
-            flip_normals: false,
-        };
+        let object = teapot();
+        let patches = &object.patches;
+        let bounds = patchtrace_patch::test_util::model_bounds(patches);
         let n = 8;
         let options = AccelOptions {
             method: Method::Tessellation,

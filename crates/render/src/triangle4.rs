@@ -439,7 +439,7 @@ impl LaneHit {
 mod tests {
     use super::*;
     use patchtrace_patch::WatertightRay;
-    use patchtrace_patch::test_util::Rng;
+    use patchtrace_patch::test_util::{Rng, bumpy_grid, bumpy_grid_vertex};
 
     fn widen(t: &[Vec3; 3]) -> [DVec3; 3] {
         t.map(|p| p.as_dvec3())
@@ -568,36 +568,19 @@ mod tests {
         assert!(near_edge < 20, "{near_edge}");
     }
 
-    /// A grid of 8×8 cells in the plane z = 0 (each cell two triangles along alternating
-    /// diagonals, dyadic vertices exact in f32), its triangles shuffled into quads of one to
-    /// four, so that shared edges run between lanes and between quads: axis-parallel rays at
-    /// every point of a 4× finer dyadic grid (a third exactly on a shared edge or vertex)
-    /// and oblique rays through every vertex hit at least one lane.
+    /// The non-planar grid of 8×8 cells of [`bumpy_grid`] (each cell two triangles along
+    /// alternating diagonals, dyadic vertices exact in f32), its triangles shuffled into
+    /// quads of one to four, so that shared edges run between lanes and between quads:
+    /// axis-parallel rays at every point of a 4× finer dyadic grid (a third exactly on a
+    /// shared edge or vertex) and oblique rays through every vertex hit at least one lane.
     #[test]
     fn grid_of_quads_is_watertight() {
         let n = 8;
-        let cell = 0.125f32;
-        let z = |x: f32, y: f32| 0.25 * x * x - 0.5 * y + x * y;
-        let vertex = |i: usize, j: usize| {
-            let (x, y) = (i as f32 * cell, j as f32 * cell);
-            Vec3::new(x, y, z(x, y))
-        };
-        let mut tris = Vec::new();
-        for i in 0..n {
-            for j in 0..n {
-                let (a, b, c, d) = (
-                    vertex(i, j),
-                    vertex(i + 1, j),
-                    vertex(i + 1, j + 1),
-                    vertex(i, j + 1),
-                );
-                if (i + j) % 2 == 0 {
-                    tris.extend([[a, b, c], [a, c, d]]);
-                } else {
-                    tris.extend([[a, b, d], [b, c, d]]);
-                }
-            }
-        }
+        let vertex = |i, j| bumpy_grid_vertex(n, i, j).as_vec3();
+        let mut tris: Vec<[Vec3; 3]> = bumpy_grid(n)
+            .iter()
+            .map(|t| t.map(|p| p.as_vec3()))
+            .collect();
         let mut rng = Rng::new(3);
         for k in (1..tris.len()).rev() {
             tris.swap(k, rng.below(k + 1));

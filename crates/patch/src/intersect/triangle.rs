@@ -335,37 +335,17 @@ mod tests {
             .count()
     }
 
-    /// Exhaustive watertightness over a grid: a planar square of 8×8 cells, each split into
-    /// two triangles along alternating diagonals, with dyadic vertices; axis-parallel rays at
-    /// every point of a 4× finer dyadic grid, so that a third of them run exactly along a
-    /// shared edge or through a shared vertex. Every ray inside the closed square hits.
+    /// Exhaustive watertightness over a grid: the non-planar [`bumpy_grid`] of 8×8 cells,
+    /// two triangles each along alternating diagonals, with dyadic vertices; axis-parallel
+    /// rays at every point of a 4× finer dyadic grid, so that a third of them run exactly
+    /// along a shared edge or through a shared vertex. Every ray inside the closed square
+    /// hits.
+    ///
+    /// [`bumpy_grid`]: crate::test_util::bumpy_grid
     #[test]
     fn grid_of_rays_through_edges_and_vertices_never_misses() {
         let n = 8;
-        let cell = 0.125;
-        let z = |x: f64, y: f64| 0.25 * x * x - 0.5 * y + x * y; // non-planar, exact in f64
-        let vertex = |i: usize, j: usize| {
-            let (x, y) = (i as f64 * cell, j as f64 * cell);
-            DVec3::new(x, y, z(x, y))
-        };
-        let mut tris = Vec::new();
-        for i in 0..n {
-            for j in 0..n {
-                let (a, b, c, d) = (
-                    vertex(i, j),
-                    vertex(i + 1, j),
-                    vertex(i + 1, j + 1),
-                    vertex(i, j + 1),
-                );
-                if (i + j) % 2 == 0 {
-                    tris.push([a, b, c]);
-                    tris.push([a, c, d]);
-                } else {
-                    tris.push([a, b, d]);
-                    tris.push([b, c, d]);
-                }
-            }
-        }
+        let tris = crate::test_util::bumpy_grid(n);
         let steps = 4 * n;
         for dir in [-DVec3::Z, DVec3::Z] {
             for i in 0..=steps {
