@@ -1017,7 +1017,7 @@ mod tests {
             ..AccelOptions::default()
         };
         let accel = Accel::build(std::slice::from_ref(&object), &options, 10.0);
-        let mesh = tessellate_uniform(&patches, n as usize);
+        let mesh = tessellate_uniform(patches, n as usize);
         let tris: Vec<[DVec3; 3]> = (0..mesh.triangles.len())
             .map(|t| widen(&mesh.triangle_positions(t).map(|p| p.as_vec3())))
             .collect();
