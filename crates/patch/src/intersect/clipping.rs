@@ -122,8 +122,6 @@ thread_local! {
 pub struct ClippingIntersector {
     patch: BezierPatch,
     tolerance: NewtonTolerance,
-    /// `tolerance` with its residual scaled by [`EARLY_POLISH`], for Newton after clipping.
-    early: NewtonTolerance,
     bounds: Aabb,
     diagonal: f64,
     /// Ray-independent data of the tests made before the net is projected.
@@ -151,8 +149,6 @@ pub struct ClippingIntersector {
 /// fails, the projected test decides as before.
 #[derive(Clone, Copy, Debug)]
 struct Pretest {
-    /// Corner indices in the point array: (0, 0), (0, m), (n, 0), (n, m) as (v, u).
-    corners: [usize; 4],
     /// Bound on ‖Pᵢⱼ − bilinear(corners)(j/m, i/n)‖, rounded up.
     flatness: f64,
     /// `None` where there is no cone (a degree 0 direction) or it is not finite.
@@ -164,7 +160,6 @@ impl Pretest {
         let (m, n) = (patch.degree_u(), patch.degree_v());
         let w = m + 1;
         let points = patch.points();
-        let corners = [0, m, n * w, n * w + m];
         // The largest ‖P‖, for the rounding of everything computed from the points.
         let magnitude = points.iter().map(|p| p.length()).fold(0.0, f64::max);
         // BezierPatch::flatness is the largest distance to the corners' bilinear
@@ -215,11 +210,7 @@ impl Pretest {
                 cone = Some(c);
             }
         }
-        Self {
-            corners,
-            flatness,
-            cone,
-        }
+        Self { flatness, cone }
     }
 
     /// Whether the distance patch of a ray with this frame provably vanishes at most once.
@@ -470,12 +461,9 @@ impl ClippingIntersector {
         let slack = tolerance.residual
             + newton::PARAM_SLACK * degree * diagonal
             + tolerance.eval_error.max_element();
-        let mut early = tolerance;
-        early.residual *= EARLY_POLISH;
         Self {
             patch: patch.clone(),
             tolerance,
-            early,
             bounds: net.padded(slack),
             diagonal,
             pretest: Pretest::new(patch),
@@ -546,7 +534,9 @@ impl ClippingIntersector {
     /// [`Self::search_in`] would make it (the same start from the same projected corners).
     fn pretest(&self, frame: &RayFrame, work: &mut Work) -> Pretested {
         let points = self.patch.points();
-        let corners = self.pretest.corners.map(|k| frame.project(points[k]));
+        let (m, n) = (self.patch.degree_u(), self.patch.degree_v());
+        let w = m + 1;
+        let corners = [0, m, n * w, n * w + m].map(|k| frame.project(points[k]));
         let dir_len = frame.dir_length;
         // The projection's rounding bound, as for the whole net in `search_in`, with the
         // corners' reach; one more ulp for the sums with it in the comparisons below.
@@ -866,10 +856,14 @@ impl ClippingIntersector {
         t_far: f64,
         work: &mut Work,
     ) -> Option<NewtonRoot> {
+        // `tolerance` with its residual scaled by EARLY_POLISH (made here rather than
+        // stored: the pieces' bytes).
+        let mut early = self.tolerance;
+        early.residual *= EARLY_POLISH;
         newton::refine(
             &self.patch,
             &frame.with_t_max(t_far),
-            &self.early,
+            &early,
             start,
             &region.newton_bounds(),
             work,
