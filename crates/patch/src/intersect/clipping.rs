@@ -1583,12 +1583,15 @@ mod tests {
         assert!(multiple > 1000);
     }
 
-    #[test]
-    fn single_root_regions_hold_at_most_one_root() {
-        // Sub-regions of the wave, seen along x: wherever single_root holds, at most one of
-        // the (bisected) roots h(u) = z lies in the region's u interval.
-        let patch = wave();
-        let mut rng = Rng(11);
+    /// Checks a single-root claim on 4 000 random regions [u0, u1] × [v0, v1] of the wave,
+    /// each seen along x by a ray at a random height z: wherever `claims_single_root`
+    /// holds, at most one of the (bisected) roots h(u) = z lies in [u0, u1]; and neither
+    /// answer is vacuous (more than 500 claims, more than 100 regions with several roots).
+    fn check_single_root_claims(
+        seed: u64,
+        claims_single_root: impl Fn([f64; 4], &RayFrame) -> bool,
+    ) {
+        let mut rng = Rng(seed);
         let (mut single, mut several) = (0, 0);
         for _ in 0..4000 {
             let z = rng.range(-0.45, 0.45);
@@ -1598,25 +1601,33 @@ mod tests {
             let v0 = rng.range(0.0, y);
             let v1 = rng.range(y, 1.0);
             let frame = RayFrame::new(&Ray::new(DVec3::new(-1.0, y, z), DVec3::X)).unwrap();
-            let mut net: Vec<DVec3> = patch.points().iter().map(|p| frame.project(*p)).collect();
-            restrict(&mut net, 3, 3, Dir::U, u0, u1);
-            restrict(&mut net, 3, 3, Dir::V, v0, v1);
             let inside = wave_roots(z)
                 .into_iter()
                 .filter(|u| (u0..=u1).contains(u))
                 .count();
-            if single_root(&net, 3, 3, 0.0) {
+            if claims_single_root([u0, u1, v0, v1], &frame) {
                 single += 1;
                 assert!(inside <= 1, "z {z}, u in [{u0}, {u1}]: {inside} roots");
             } else if inside > 1 {
                 several += 1;
             }
         }
-        // Neither answer is vacuous.
         assert!(
             single > 500 && several > 100,
             "{single} single, {several} several"
         );
+    }
+
+    #[test]
+    fn single_root_regions_hold_at_most_one_root() {
+        // Sub-regions of the wave's net, restricted in the ray frame.
+        let patch = wave();
+        check_single_root_claims(11, |[u0, u1, v0, v1], frame| {
+            let mut net: Vec<DVec3> = patch.points().iter().map(|p| frame.project(*p)).collect();
+            restrict(&mut net, 3, 3, Dir::U, u0, u1);
+            restrict(&mut net, 3, 3, Dir::V, v0, v1);
+            single_root(&net, 3, 3, 0.0)
+        });
     }
 
     /// The renderer's pieces of the teapot: every patch halved three times (64 per patch).
@@ -1741,34 +1752,11 @@ mod tests {
 
     #[test]
     fn pretest_cone_regions_hold_at_most_one_root() {
-        // Pieces of the wave, seen along x: wherever the cone test holds, at most one of the
-        // (bisected) roots h(u) = z lies in the piece's u interval.
+        // Pieces of the wave, as the renderer's pieces are cut: the pretest's cone test.
         let patch = wave();
-        let mut rng = Rng(23);
-        let (mut single, mut several) = (0, 0);
-        for _ in 0..4000 {
-            let z = rng.range(-0.45, 0.45);
-            let y = rng.range(0.0, 1.0);
-            let (ua, ub) = (rng.next(), rng.next());
-            let (u0, u1) = (ua.min(ub), ua.max(ub));
-            let (v0, v1) = (rng.range(0.0, y), rng.range(y, 1.0));
-            let piece = patch.sub_patch(u0, u1, v0, v1);
-            let frame = RayFrame::new(&Ray::new(DVec3::new(-1.0, y, z), DVec3::X)).unwrap();
-            let inside = wave_roots(z)
-                .into_iter()
-                .filter(|u| (u0..=u1).contains(u))
-                .count();
-            if Pretest::new(&piece).single_root(&frame) {
-                single += 1;
-                assert!(inside <= 1, "z {z}, u in [{u0}, {u1}]: {inside} roots");
-            } else if inside > 1 {
-                several += 1;
-            }
-        }
-        assert!(
-            single > 500 && several > 100,
-            "{single} single, {several} several"
-        );
+        check_single_root_claims(23, |[u0, u1, v0, v1], frame| {
+            Pretest::new(&patch.sub_patch(u0, u1, v0, v1)).single_root(frame)
+        });
         // No cone at a collapsed edge.
         let frame = RayFrame::new(&Ray::new(DVec3::new(0.1, 0.2, 5.0), -DVec3::Z)).unwrap();
         assert!(!Pretest::new(&dome()).single_root(&frame));
