@@ -275,10 +275,9 @@ pub fn refine(
     region: &ParamRegion,
     work: &mut Work,
 ) -> Option<NewtonRoot> {
-    refine_deflated(
-        patch, frame, tolerance, start, region, None, &mut None, work,
-    )?
-    .accepted(frame)
+    refine_deflated(patch, frame, tolerance, start, region, None, work)
+        .ok()?
+        .accepted(frame)
 }
 
 /// [`refine`] without its acceptance: the root the iteration converged to wherever it lies
@@ -296,18 +295,7 @@ pub fn refine_anywhere(
     region: &ParamRegion,
     work: &mut Work,
 ) -> Result<NewtonRoot, Option<(f64, f64)>> {
-    let mut nearest = None;
-    refine_deflated(
-        patch,
-        frame,
-        tolerance,
-        start,
-        region,
-        None,
-        &mut nearest,
-        work,
-    )
-    .ok_or(nearest)
+    refine_deflated(patch, frame, tolerance, start, region, None, work)
 }
 
 /// [`refine`] for a second root near a known root q: Newton on the deflated function
@@ -326,19 +314,13 @@ pub fn refine_twin(
     work: &mut Work,
 ) -> Option<NewtonRoot> {
     let q = (known.u, known.v);
-    refine_deflated(
-        patch,
-        frame,
-        tolerance,
-        start,
-        region,
-        Some(q),
-        &mut None,
-        work,
-    )?
-    .accepted(frame)
+    refine_deflated(patch, frame, tolerance, start, region, Some(q), work)
+        .ok()?
+        .accepted(frame)
 }
 
+/// Newton from `(u0, v0)`, on f or, with `deflate`, on f deflated at that root; without a
+/// root, the error is f at the last iterate, as [`refine_anywhere`] reports it.
 #[inline(always)]
 fn refine_deflated(
     patch: &BezierPatch,
@@ -347,9 +329,8 @@ fn refine_deflated(
     (u0, v0): (f64, f64),
     region: &ParamRegion,
     deflate: Option<(f64, f64)>,
-    nearest: &mut Option<(f64, f64)>,
     work: &mut Work,
-) -> Option<NewtonRoot> {
+) -> Result<NewtonRoot, Option<(f64, f64)>> {
     let threshold = tolerance.threshold(frame);
     let max_step = region.max_step();
     // Every evaluation of S counts as one iteration.
@@ -366,15 +347,16 @@ fn refine_deflated(
     };
     let threshold2 = threshold * threshold;
     let (mut u, mut v) = region.clamp(u0, v0);
-    let mut current = evaluate(u, v, work)?;
-    *nearest = Some((current.f1, current.f2));
+    let mut current = evaluate(u, v, work).ok_or(None)?;
+    // f at the last iterate, the error when no root is found.
+    let mut nearest = Some((current.f1, current.f2));
     // The squared merit of `current`, kept rather than recomputed.
     let mut current_merit2 = merit2(&current, u, v);
     let mut stalled = 0;
     loop {
         if current.norm2 <= threshold2 {
             let n = current.d.du.cross(current.d.dv);
-            return Some(NewtonRoot {
+            return Ok(NewtonRoot {
                 u,
                 v,
                 t: frame.t_axis.dot(current.d.point - frame.origin),
@@ -386,7 +368,7 @@ fn refine_deflated(
         }
         if work.newton_iterations - first >= MAX_NEWTON_ITERATIONS as u64 {
             work.cap_hits += 1;
-            return None;
+            return Err(nearest);
         }
         // J = [a b; c e]
         let d = &current.d;
@@ -404,7 +386,7 @@ fn refine_deflated(
                 e -= current.f2 * rv / r2;
             }
         }
-        let (mut du, mut dv) = solve_2x2(a, b, c, e, -current.f1, -current.f2)?;
+        let (mut du, mut dv) = solve_2x2(a, b, c, e, -current.f1, -current.f2).ok_or(nearest)?;
         let step = du.abs().max(dv.abs());
         if step > max_step {
             du *= max_step / step;
@@ -415,7 +397,7 @@ fn refine_deflated(
         let mut lambda = 1.0;
         let (next_u, next_v, next, next_merit2) = loop {
             let (cu, cv) = region.clamp(u + lambda * du, v + lambda * dv);
-            let candidate = evaluate(cu, cv, work)?;
+            let candidate = evaluate(cu, cv, work).ok_or(nearest)?;
             let candidate_merit2 = merit2(&candidate, cu, cv);
             if candidate_merit2 < current_merit2 {
                 break (cu, cv, candidate, candidate_merit2);
@@ -426,7 +408,7 @@ fn refine_deflated(
             {
                 // No descent along the Newton direction: a minimum of ‖f‖ above zero, i.e.
                 // a near miss.
-                return None;
+                return Err(nearest);
             }
         };
         // Near a simple root the residual falls quadratically; failing to halve it three
@@ -434,13 +416,13 @@ fn refine_deflated(
         if next_merit2 > 0.25 * current_merit2 {
             stalled += 1;
             if stalled == STALL_LIMIT {
-                return None;
+                return Err(nearest);
             }
         } else {
             stalled = 0;
         }
         (u, v, current, current_merit2) = (next_u, next_v, next, next_merit2);
-        *nearest = Some((current.f1, current.f2));
+        nearest = Some((current.f1, current.f2));
     }
 }
 
