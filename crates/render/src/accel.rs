@@ -160,9 +160,9 @@ const CLIPPING_LEVEL: u32 = 3;
 /// 1 498 / 1 518 / 1 528 instructions per camera ray, 81 / 53 / 44 % of the lanes filled;
 /// obvhs leaves of up to 4 (its own SAH leaf collapse) before the grouping: 1 504, the same
 /// fill; a second obvhs build over the quads' boxes: no change with the medium preset,
-/// 0.7 % fewer with the very slow one, for 0.27 s more to build. Against the former leaves of ≤ 2 triangles each tested by
-/// the f64 watertight test: 1 523 → 1 498 (and 4.74 → 5.37 Mrays/s, best of 5 alternating
-/// 1-thread renders at 1024×768).
+/// 0.7 % fewer with the very slow one, for 0.27 s more to build. Against the former leaves
+/// of ≤ 2 triangles each tested by the f64 watertight test: 1 523 → 1 498 (and 4.74 → 5.37
+/// Mrays/s, best of 5 alternating 1-thread renders at 1024×768).
 #[derive(Debug)]
 struct TriangleSet {
     /// Vertex positions, structure-of-arrays per quad.
