@@ -35,10 +35,9 @@ struct Node {
     min: [[f32; WIDTH]; 3],
     /// `max[axis][child]`.
     max: [[f32; WIDTH]; 3],
-    /// Inner child: its node index; leaf child: its first primitive slot.
-    first: [u32; WIDTH],
-    /// Leaf child: its number of primitives; inner child or unused lane: 0.
-    count: [u32; WIDTH],
+    /// What each child is: an inner node or a primitive slot (an unused lane's is never
+    /// followed: no ray enters its box).
+    child: [Link; WIDTH],
 }
 
 impl Node {
@@ -47,25 +46,22 @@ impl Node {
     const EMPTY: Node = Node {
         min: [[f32::INFINITY; WIDTH]; 3],
         max: [[f32::NEG_INFINITY; WIDTH]; 3],
-        first: [0; WIDTH],
-        count: [0; WIDTH],
+        child: [Link(0); WIDTH],
     };
 
-    fn set_child(&mut self, lane: usize, aabb: &obvhs::aabb::Aabb, first: u32, count: u32) {
+    fn set_child(&mut self, lane: usize, aabb: &obvhs::aabb::Aabb, child: Link) {
         for axis in 0..3 {
             self.min[axis][lane] = aabb.min[axis];
             self.max[axis][lane] = aabb.max[axis];
         }
-        self.first[lane] = first;
-        self.count[lane] = count;
+        self.child[lane] = child;
     }
 
     /// The stack entry of child `lane`, entered at distance `t`.
     #[inline(always)]
     fn child(&self, lane: usize, t: f32) -> Entry {
         Entry {
-            first: self.first[lane],
-            count: self.count[lane],
+            link: self.child[lane],
             t,
         }
     }
@@ -137,11 +133,49 @@ pub enum Visit {
     Hit(f32),
 }
 
+/// A child of a node, in one word: an inner node's index, or with the top bit set, the one
+/// primitive slot of a leaf. Every leaf holds one slot (obvhs leaves of several primitives
+/// become small subtrees in [`WideBvh::from_bvh2`]), so that a stack entry is 8 bytes.
+/// Callgrind, 256×192 bench view: 12-byte entries with a slot count had their 16-entry
+/// inline stack zeroed by 48 scalar stores per ray.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Link(u32);
+
+impl Link {
+    const SLOT: u32 = 1 << 31;
+
+    /// Indices and slots must be below 2³¹ (each slot holds at least one primitive of
+    /// tens of bytes, so no scene that fits in memory comes near).
+    fn node(index: usize) -> Link {
+        assert!(
+            index < Link::SLOT as usize,
+            "BVH node index {index} exceeds 2³¹"
+        );
+        Link(index as u32)
+    }
+
+    fn slot(slot: u32) -> Link {
+        assert!(slot < Link::SLOT, "BVH primitive slot {slot} exceeds 2³¹");
+        Link(slot | Link::SLOT)
+    }
+
+    /// The primitive slot of a leaf, `None` for an inner node.
+    #[inline(always)]
+    fn slot_index(self) -> Option<usize> {
+        (self.0 & Link::SLOT != 0).then_some((self.0 & !Link::SLOT) as usize)
+    }
+
+    /// The node index of an inner node (for a leaf, a meaningless one).
+    #[inline(always)]
+    fn node_index(self) -> usize {
+        (self.0 & !Link::SLOT) as usize
+    }
+}
+
 /// A stack entry: a node to visit or a leaf to test, and where the ray enters its box.
 #[derive(Clone, Copy, Debug, Default)]
 struct Entry {
-    first: u32,
-    count: u32,
+    link: Link,
     t: f32,
 }
 
@@ -155,6 +189,26 @@ fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
             k
         })
     })
+}
+
+/// The link to the `count` slots from `first` of a leaf with box `aabb`: the slot itself, or
+/// a subtree of nodes (appended to `nodes`) whose lanes split the slots evenly.
+fn leaf_link(nodes: &mut Vec<Node>, aabb: &obvhs::aabb::Aabb, first: u32, count: u32) -> Link {
+    if count <= 1 {
+        return Link::slot(first);
+    }
+    let index = nodes.len();
+    nodes.push(Node::EMPTY);
+    let mut node = Node::EMPTY;
+    let (mut start, lanes) = (first, count.min(WIDTH as u32));
+    for lane in 0..lanes {
+        // Lane k takes ⌈remaining / lanes left⌉ slots.
+        let part = (first + count - start).div_ceil(lanes - lane);
+        node.set_child(lane as usize, aabb, leaf_link(nodes, aabb, start, part));
+        start += part;
+    }
+    nodes[index] = node;
+    Link::node(index)
 }
 
 /// The 4-wide BVH over primitive slots `0..n` (the slots of the `Bvh2` it was made from).
@@ -207,7 +261,9 @@ impl Stack {
 impl WideBvh {
     /// Collapses `bvh`: each node takes the children of its binary node and, while it has
     /// fewer than four, replaces the inner child of largest surface area by that child's
-    /// two children (the standard collapse, which keeps the SAH order of obvhs's tree).
+    /// two children (the standard collapse, which keeps the SAH order of obvhs's tree). A
+    /// leaf of several primitives (obvhs makes them where it cannot split) becomes a subtree
+    /// whose lanes all carry the leaf's box, one slot each.
     pub fn from_bvh2(bvh: &Bvh2) -> WideBvh {
         let Some(root) = bvh.nodes.first() else {
             return WideBvh::default();
@@ -217,7 +273,8 @@ impl WideBvh {
         }
         let mut nodes = vec![Node::EMPTY];
         if root.is_leaf() {
-            nodes[0].set_child(0, &root.aabb, root.first_index, root.prim_count);
+            let link = leaf_link(&mut nodes, &root.aabb, root.first_index, root.prim_count);
+            nodes[0].set_child(0, &root.aabb, link);
             return WideBvh { nodes };
         }
         // (binary inner node, its wide node)
@@ -242,14 +299,15 @@ impl WideBvh {
             let mut node = Node::EMPTY;
             for (lane, &c) in children[..count].iter().enumerate() {
                 let child = &bvh.nodes[c];
-                if child.is_leaf() {
-                    node.set_child(lane, &child.aabb, child.first_index, child.prim_count);
+                let link = if child.is_leaf() {
+                    leaf_link(&mut nodes, &child.aabb, child.first_index, child.prim_count)
                 } else {
                     let index = nodes.len();
                     nodes.push(Node::EMPTY);
                     pending.push((c, index));
-                    node.set_child(lane, &child.aabb, index as u32, 0);
-                }
+                    Link::node(index)
+                };
+                node.set_child(lane, &child.aabb, link);
             }
             nodes[wide] = node;
         }
@@ -282,14 +340,12 @@ impl WideBvh {
         let mut stack = Stack::new();
         let mut entry = Entry::default();
         loop {
-            if entry.count > 0 {
-                for slot in entry.first..entry.first + entry.count {
-                    if test(slot as usize) {
-                        return true;
-                    }
+            if let Some(slot) = entry.link.slot_index() {
+                if test(slot) {
+                    return true;
                 }
             } else {
-                let node = &self.nodes[entry.first as usize];
+                let node = &self.nodes[entry.link.node_index()];
                 let (hit, _) = node.entry_distances(ray, t_max);
                 if hit != 0 {
                     // The last lane entered is visited next, the others wait.
@@ -319,20 +375,16 @@ impl WideBvh {
         }
         let mut stack = Stack::new();
         let mut entry = Entry {
-            first: 0,
-            count: 0,
+            link: Link::node(0),
             t: f32::NEG_INFINITY,
         };
         loop {
-            if entry.count > 0 {
-                for slot in entry.first..entry.first + entry.count {
-                    match visit(slot as usize) {
-                        Visit::Miss => {}
-                        Visit::Hit(t) => t_max = t_max.min(t),
-                    }
+            if let Some(slot) = entry.link.slot_index() {
+                if let Visit::Hit(t) = visit(slot) {
+                    t_max = t_max.min(t);
                 }
             } else {
-                let node = &self.nodes[entry.first as usize];
+                let node = &self.nodes[entry.link.node_index()];
                 let (hit, entry_t) = node.entry_distances(ray, t_max);
                 // The children the ray enters, farthest first. Usually one or two are
                 // entered: insertion beats a sorting network.
@@ -404,7 +456,7 @@ mod tests {
     /// Where `ray` enters `b` within [0, t_max], by the same f32 slab arithmetic.
     fn brute_entry(ray: &BoxRay, b: &Aabb, t_max: f32) -> Option<f32> {
         let mut node = Node::EMPTY;
-        node.set_child(0, b, 0, 1);
+        node.set_child(0, b, Link::slot(0));
         let (hit, t) = node.entry_distances(ray, t_max);
         (hit & 1 != 0).then_some(t[0])
     }
@@ -561,20 +613,46 @@ mod tests {
         }
     }
 
+    /// A leaf of n slots becomes a subtree that visits each slot once, for sizes that fill
+    /// one node, several levels, and leave lanes empty.
+    #[test]
+    fn large_leaves_become_subtrees_of_single_slots() {
+        let aabb = Aabb::new(Vec3::splat(1.0).into(), Vec3::splat(2.0).into());
+        let ray = BoxRay::new(Vec3::ZERO, Vec3::ONE).unwrap();
+        for n in [1, 2, 3, 4, 5, 15, 16, 17, 64, 65, 300] {
+            let mut nodes = vec![Node::EMPTY];
+            let link = leaf_link(&mut nodes, &aabb, 7, n);
+            nodes[0].set_child(0, &aabb, link);
+            let bvh = WideBvh { nodes };
+            let mut visited = Vec::new();
+            bvh.traverse(&ray, f32::INFINITY, |slot| {
+                visited.push(slot);
+                Visit::Miss
+            });
+            visited.sort();
+            assert_eq!(
+                visited,
+                (7..7 + n as usize).collect::<Vec<_>>(),
+                "{n} slots"
+            );
+            // Every node of the subtree has at least two lanes: at most n − 1 of them.
+            assert!(bvh.node_count() <= n as usize, "{n}: {}", bvh.node_count());
+        }
+    }
+
     #[test]
     fn the_stack_spills_to_the_heap_in_order() {
         let mut stack = Stack::new();
         let n = 3 * INLINE_STACK as u32;
         for k in 0..n {
             stack.push(Entry {
-                first: k,
-                count: 0,
+                link: Link::node(k as usize),
                 t: 0.0,
             });
         }
         assert_eq!(stack.spill.len(), n as usize - INLINE_STACK);
         for k in (0..n).rev() {
-            assert_eq!(stack.pop().map(|e| e.first), Some(k));
+            assert_eq!(stack.pop().map(|e| e.link.node_index()), Some(k as usize));
         }
         assert!(stack.pop().is_none());
     }
