@@ -758,10 +758,17 @@ impl Accel {
         self.primitive_count
     }
 
-    /// The f32 ray of the box tests and its f32 t_max (rounded up), for a ray that
-    /// [`Ray::is_valid`] accepts (checked once per ray by the caller); `None` if its origin
-    /// or direction overflows f32.
+    /// The f32 ray of the box tests and its f32 t_max (rounded up); `None` for a ray that
+    /// [`Ray::is_valid`] rejects, or whose origin or direction overflows f32 or whose
+    /// direction underflows to zero there. The interval is tested here; non-finite or zero
+    /// f64 components stay so in f32 (and an f32 direction with a nonzero component has an
+    /// f64 ‖d‖² ≥ 2⁻²⁹⁸ > 0), so [`BoxRay::new`]'s f32 tests cover `is_valid`'s others without
+    /// its f64 ones (45 instructions per camera ray, callgrind).
+    #[inline(always)]
     fn box_ray(ray: &Ray) -> Option<(BoxRay, f32)> {
+        if ray.t_min.is_nan() || ray.t_max.is_nan() || ray.t_min > ray.t_max {
+            return None;
+        }
         let box_ray = BoxRay::new(ray.origin.as_vec3(), ray.dir.as_vec3())?;
         let t_max = if ray.t_max.is_finite() {
             round_up_f32(ray.t_max)
@@ -777,9 +784,6 @@ impl Accel {
             Primitives::Subdivision(set) => Self::intersect_exact(&self.bvh, set, ray, work),
             Primitives::Clipping(set) => Self::intersect_exact(&self.bvh, set, ray, work),
             Primitives::Triangles(set) => {
-                if !ray.is_valid() {
-                    return None;
-                }
                 let (box_ray, box_t_max) = Self::box_ray(ray)?;
                 // Prepared at the first leaf, as the exact methods' frame
                 // ([`Accel::intersect_exact`]): 114 instructions per ray, 1 402 → 1 344.
@@ -821,9 +825,6 @@ impl Accel {
         ray: &Ray,
         work: &mut Work,
     ) -> Option<SurfaceHit> {
-        if !ray.is_valid() {
-            return None;
-        }
         let (box_ray, box_t_max) = Self::box_ray(ray)?;
         let mut frame = None;
         let mut best = None;
@@ -850,9 +851,6 @@ impl Accel {
     /// Whether `ray` hits any primitive of an exact method (any-hit traversal; the frame is
     /// made at the first leaf, as in [`Accel::intersect_exact`]).
     fn hits_exact<P: ExactPrimitives>(&self, set: &P, ray: &Ray, work: &mut Work) -> bool {
-        if !ray.is_valid() {
-            return false;
-        }
         let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
             return false;
         };
@@ -871,9 +869,6 @@ impl Accel {
             Primitives::Subdivision(set) => self.hits_exact(set, ray, work),
             Primitives::Clipping(set) => self.hits_exact(set, ray, work),
             Primitives::Triangles(set) => {
-                if !ray.is_valid() {
-                    return false;
-                }
                 let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
                     return false;
                 };
