@@ -3,6 +3,7 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::accel::SurfaceHit;
 use crate::material::Color;
 
 /// Per-pixel values beyond colour, all from the primary ray through the pixel centre.
@@ -28,6 +29,20 @@ impl Default for Aov {
             uv: [-1.0; 2],
             id: -1.0,
             cost: 0.0,
+        }
+    }
+}
+
+impl Aov {
+    /// Takes depth, normal, uv and id from the hit of the pixel's centre ray (a miss keeps
+    /// the defaults).
+    #[inline]
+    pub fn record(&mut self, hit: Option<&SurfaceHit>) {
+        if let Some(h) = hit {
+            self.depth = h.t as f32;
+            self.normal = h.shading_normal.as_vec3().to_array();
+            self.uv = [h.u as f32, h.v as f32];
+            self.id = h.patch as f32;
         }
     }
 }

@@ -118,13 +118,13 @@ impl Context<'_> {
     pub fn sample(
         &self,
         ray: &Ray,
-        first: Option<SurfaceHit>,
+        first: Option<&SurfaceHit>,
         first_work: &Work,
         sampler: &mut Sampler,
         counters: &mut RenderCounters,
     ) -> Color {
         match self.kind {
-            IntegratorKind::Shaded => self.path(ray, first, sampler, counters),
+            IntegratorKind::Shaded => self.path(ray, first.copied(), sampler, counters),
             IntegratorKind::Ao => match first {
                 None => Color::ONE,
                 Some(h) => {
@@ -135,7 +135,7 @@ impl Context<'_> {
                         return Color::ZERO;
                     }
                     counters.rays.ambient_occlusion += 1;
-                    let probe = spawn_ray(&h, w, self.ao_distance);
+                    let probe = spawn_ray(h, w, self.ao_distance);
                     if self.occluded(&probe, counters) {
                         Color::ZERO
                     } else {

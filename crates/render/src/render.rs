@@ -201,9 +201,8 @@ fn render_tile<const JITTERED: bool>(
                 DVec2::ZERO
             };
             let mut sum = Color::ZERO;
-            let mut camera_work = Work::default();
-            let mut camera_rays = 0u64;
-            let mut centre_hit = None;
+            let mut pixel_work = Work::default();
+            let mut aov = Aov::default();
             for s in 0..spp {
                 let offset = if JITTERED {
                     r2_point(s, shift)
@@ -214,47 +213,35 @@ fn render_tile<const JITTERED: bool>(
                 let ray = camera.ray(x, y, offset);
                 let mut work = Work::default();
                 let hit = ctx.accel.intersect(&ray, &mut work);
-                counters.rays.camera += 1;
-                counters.work += work;
-                camera_work += work;
-                camera_rays += 1;
+                pixel_work += work;
                 if !JITTERED {
-                    centre_hit = Some((ray, hit));
+                    // The one sample is the centre ray of the AOVs.
+                    aov.record(hit.as_ref());
                 }
-                let c = ctx.sample(&ray, hit, &work, &mut sampler, &mut counters);
+                let c = ctx.sample(&ray, hit.as_ref(), &work, &mut sampler, &mut counters);
                 // A NaN or ∞ sample (never expected) must not poison the pixel.
                 if c.is_finite() {
                     sum += c;
                 }
             }
-            if options.aovs && centre_hit.is_none() {
+            let mut camera_rays = spp;
+            if JITTERED && options.aovs {
                 let ray = camera.ray(x, y, DVec2::splat(0.5));
-                let mut work = Work::default();
-                let hit = ctx.accel.intersect(&ray, &mut work);
-                counters.rays.camera += 1;
-                counters.work += work;
-                camera_work += work;
+                let hit = ctx.accel.intersect(&ray, &mut pixel_work);
                 camera_rays += 1;
-                centre_hit = Some((ray, hit));
+                aov.record(hit.as_ref());
             }
-            let mut aov = Aov {
-                cost: camera_work.total() as f32 / camera_rays as f32,
-                ..Aov::default()
-            };
-            if let Some((_, Some(h))) = centre_hit {
-                aov.depth = h.t as f32;
-                aov.normal = h.shading_normal.as_vec3().to_array();
-                aov.uv = [h.u as f32, h.v as f32];
-                aov.id = h.patch as f32;
-            }
+            counters.rays.camera += u64::from(camera_rays);
+            counters.work += pixel_work;
+            aov.cost = pixel_work.total() as f32 / camera_rays as f32;
             // Exposure is a property of the shaded image, not of the debug views.
             let scale = if ctx.kind == IntegratorKind::Shaded {
                 exposure
             } else {
                 1.0
             };
-            let color = sum / f64::from(spp) * scale;
-            pixels.push((color, aov));
+            let mean = if JITTERED { sum / f64::from(spp) } else { sum };
+            pixels.push((mean * scale, aov));
         }
     }
     (pixels, counters)

@@ -259,7 +259,7 @@ fn check_sample(
         return (Some(problem), hit.map(|h| h.object));
     }
     let mut counters = RenderCounters::default();
-    let c = ctx.sample(ray, hit, &work, sampler, &mut counters);
+    let c = ctx.sample(ray, hit.as_ref(), &work, sampler, &mut counters);
     let problem = (!c.is_finite()).then(|| format!("colour {c:?} along {ray:?}"));
     (problem, hit.map(|h| h.object))
 }
