@@ -11,6 +11,7 @@ mod bpt;
 mod curve;
 mod ffd;
 pub mod intersect;
+mod lanes;
 mod parameterization;
 mod patch;
 mod tessellate;

@@ -9,10 +9,13 @@
 //!
 //! so u runs along a line and v across the lines — the `.bpt` layout.
 
+use std::ops::{Mul, Sub};
+
 use glam::{DAffine3, DVec3};
 
 use crate::basis::bezier_to_monomial;
 use crate::curve::{de_casteljau_with_second_derivative, elevate_curve, subsegment_curve};
+use crate::lanes::F64x2;
 use crate::{Aabb, binomial};
 // The curve routines live in `curve.rs`; re-exported here for existing `crate::patch::` paths.
 pub(crate) use crate::curve::{de_casteljau, de_casteljau_with_derivative, split_curve};
@@ -165,23 +168,48 @@ impl BezierPatch {
         self.eval_derivatives_de_casteljau(u, v)
     }
 
+    /// The bicubic case of [`Self::eval_derivatives`]: the x and y coordinates in the two
+    /// lanes of an [`F64x2`], the z coordinates of a line's value and u-slope together in
+    /// another, each lane with the operations, in the order, of the scalar sum
+    /// S = Σᵢ Bᵢ³(v) Σⱼ Bⱼ³(u) P[i][j] (so the result is that sum's, bit for bit).
     #[inline]
     fn eval_derivatives_bicubic(&self, u: f64, v: f64) -> PatchPoint {
-        let (bu, du) = cubic_basis(u);
-        let (bv, dv) = cubic_basis(v);
-        let p = &self.points;
-        let (mut point, mut s_u, mut s_v) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
-        for (i, line) in p.chunks_exact(4).enumerate().take(4) {
-            let value = bu[0] * line[0] + bu[1] * line[1] + bu[2] * line[2] + bu[3] * line[3];
-            let slope = du[0] * line[0] + du[1] * line[1] + du[2] * line[2] + du[3] * line[3];
-            point += bv[i] * value;
-            s_v += dv[i] * value;
-            s_u += bv[i] * slope;
+        let Some(p) = self.points.first_chunk::<16>() else {
+            // Unreachable: a bicubic patch has 16 points.
+            return self.eval_derivatives_de_casteljau(u, v);
+        };
+        // The bases in u (low lanes) and v (high lanes) at once, then splat over both lanes.
+        let (b, d) = cubic_basis(F64x2::new(u, v));
+        let bu = b.map(F64x2::splat_lo);
+        let du = d.map(F64x2::splat_lo);
+        let bv = b.map(F64x2::splat_hi);
+        let dv = d.map(F64x2::splat_hi);
+        // (Bⱼ³(u), dBⱼ³/du): the weights of a line's (value.z, slope.z).
+        let bdu: [F64x2; 4] = std::array::from_fn(|j| b[j].zip_lo(d[j]));
+        let zero = F64x2::splat(0.0);
+        let (lines, _) = p.as_chunks::<4>();
+        // x and y first, then z: two passes keep the weights of each in registers.
+        let (mut point_xy, mut du_xy, mut dv_xy) = (zero, zero, zero);
+        for (i, line) in lines.iter().enumerate() {
+            let xy = |j: usize| F64x2::xy(line[j]);
+            let value_xy = bu[0] * xy(0) + bu[1] * xy(1) + bu[2] * xy(2) + bu[3] * xy(3);
+            let slope_xy = du[0] * xy(0) + du[1] * xy(1) + du[2] * xy(2) + du[3] * xy(3);
+            point_xy = point_xy + bv[i] * value_xy;
+            dv_xy = dv_xy + dv[i] * value_xy;
+            du_xy = du_xy + bv[i] * slope_xy;
+        }
+        // (S.z, ∂S/∂u.z), and ∂S/∂v.z in the low lane.
+        let (mut point_du_z, mut dv_z) = (zero, zero);
+        for (i, line) in lines.iter().enumerate() {
+            let z = |j: usize| F64x2::splat(line[j].z);
+            let value_slope_z = bdu[0] * z(0) + bdu[1] * z(1) + bdu[2] * z(2) + bdu[3] * z(3);
+            point_du_z = point_du_z + bv[i] * value_slope_z;
+            dv_z = dv_z.add_lo(dv[i].mul_lo(value_slope_z));
         }
         PatchPoint {
-            point,
-            du: s_u,
-            dv: s_v,
+            point: DVec3::new(point_xy.lo(), point_xy.hi(), point_du_z.lo()),
+            du: DVec3::new(du_xy.lo(), du_xy.hi(), point_du_z.hi()),
+            dv: DVec3::new(dv_xy.lo(), dv_xy.hi(), dv_z.lo()),
         }
     }
 
@@ -628,17 +656,24 @@ impl BezierPatch {
 
 /// The cubic Bernstein polynomials Bᵢ³(t) and their derivatives
 /// dBᵢ³/dt = 3(Bᵢ₋₁² − Bᵢ²).
-#[inline]
-fn cubic_basis(t: f64) -> ([f64; 4], [f64; 4]) {
-    let s = 1.0 - t;
+///
+/// Generic over the number type so that [`F64x2`] lanes evaluate it with the operations of
+/// the scalar code.
+#[inline(always)]
+fn cubic_basis<T>(t: T) -> ([T; 4], [T; 4])
+where
+    T: Copy + From<f64> + Sub<Output = T> + Mul<Output = T>,
+{
+    let c = T::from;
+    let s = c(1.0) - t;
     let (s2, t2) = (s * s, t * t);
     (
-        [s2 * s, 3.0 * s2 * t, 3.0 * s * t2, t2 * t],
+        [s2 * s, c(3.0) * s2 * t, c(3.0) * s * t2, t2 * t],
         [
-            -3.0 * s2,
-            3.0 * s * (s - 2.0 * t),
-            3.0 * t * (2.0 * s - t),
-            3.0 * t2,
+            c(-3.0) * s2,
+            c(3.0) * s * (s - c(2.0) * t),
+            c(3.0) * t * (c(2.0) * s - t),
+            c(3.0) * t2,
         ],
     )
 }
@@ -762,6 +797,56 @@ mod tests {
             assert_eq!((a2.point, a2.du, a2.dv), (a.point, a.du, a.dv));
             for (x, y) in [(a2.duu, b2.duu), (a2.duv, b2.duv), (a2.dvv, b2.dvv)] {
                 assert!((x - y).length() < 1e-11, "{x} vs {y}");
+            }
+        }
+    }
+
+    /// The bicubic sum of [`BezierPatch::eval_derivatives`] in scalars, one coordinate at a
+    /// time: the reference that the lane arithmetic must reproduce bit for bit.
+    fn bicubic_by_scalar_sums(p: &BezierPatch, u: f64, v: f64) -> PatchPoint {
+        let (bu, du) = cubic_basis(u);
+        let (bv, dv) = cubic_basis(v);
+        let (mut point, mut s_u, mut s_v) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+        for (i, line) in p.points().chunks_exact(4).enumerate() {
+            let value = bu[0] * line[0] + bu[1] * line[1] + bu[2] * line[2] + bu[3] * line[3];
+            let slope = du[0] * line[0] + du[1] * line[1] + du[2] * line[2] + du[3] * line[3];
+            point += bv[i] * value;
+            s_v += dv[i] * value;
+            s_u += bv[i] * slope;
+        }
+        PatchPoint {
+            point,
+            du: s_u,
+            dv: s_v,
+        }
+    }
+
+    /// Bit-identical to the scalar sums on the teapot, over Newton's whole region
+    /// [−0.5, 1.5]² (negative basis values there), at the corners, at −0 (whose sign the
+    /// additions to the zero accumulators keep), and for a patch with zero coordinates.
+    #[test]
+    fn bicubic_lanes_match_the_scalar_sums_bit_for_bit() {
+        let bits = |p: PatchPoint| [p.point, p.du, p.dv].map(|d| d.to_array().map(f64::to_bits));
+        let mut patches = teapot();
+        patches.push(BezierPatch::from_fn(3, 3, |i, j| {
+            DVec3::new(j as f64, 0.0, -(i as f64))
+        }));
+        let mut rng = crate::test_util::Rng::new(11);
+        let mut params = vec![
+            (0.0, 0.0),
+            (1.0, 1.0),
+            (-0.0, 1.0),
+            (1.0, -0.0),
+            (-0.5, 1.5),
+        ];
+        params.extend((0..40).map(|_| (2.0 * rng.next_f64() - 0.5, 2.0 * rng.next_f64() - 0.5)));
+        for p in &patches {
+            for &(u, v) in &params {
+                assert_eq!(
+                    bits(p.eval_derivatives(u, v)),
+                    bits(bicubic_by_scalar_sums(p, u, v)),
+                    "at ({u}, {v})"
+                );
             }
         }
     }
