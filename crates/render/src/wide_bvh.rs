@@ -41,11 +41,11 @@ struct Node {
 }
 
 impl Node {
-    /// No children: every lane's box is inverted to ±∞, which no ray enters (its near
-    /// plane distance is +∞ and its far one −∞ for either sign of the direction).
+    /// No children: every lane's planes are NaN, which makes its entry and exit distances
+    /// NaN in [`Node::entry_distances`], and no NaN compares as entered.
     const EMPTY: Node = Node {
-        min: [[f32::INFINITY; WIDTH]; 3],
-        max: [[f32::NEG_INFINITY; WIDTH]; 3],
+        min: [[f32::NAN; WIDTH]; 3],
+        max: [[f32::NAN; WIDTH]; 3],
         child: [Link(0); WIDTH],
     };
 
@@ -68,35 +68,36 @@ impl Node {
 
     /// Per child, whether the ray meets its box within [0, t_max] (bit k of the mask), and
     /// the distance at which it enters it (clamped to 0). Four lanes in glam's SSE2
-    /// `Vec4`: `max`/`min` are `maxps`/`minps`, i.e. `a > b ? a : b` and `a < b ? a : b`,
-    /// the same selections as scalar code (no operand is NaN: see [`BoxRay::new`]).
+    /// `Vec4`: `a.max(b)` and `a.min(b)` are `maxps`/`minps`, i.e. `a > b ? a : b` and
+    /// `a < b ? a : b`, which return `b` when either is NaN.
+    ///
+    /// Per axis the nearer of the two planes is found by `min`, not chosen by the sign of
+    /// the direction: the products are the same (the reciprocal is finite and nonzero, see
+    /// [`BoxRay::new`], and rounding is monotonic, so the min plane's distance is the
+    /// smaller one exactly when the direction is positive), and no per-axis pointer
+    /// selection is needed. The accumulated `near`/`far` come first in `max`/`min` so that an
+    /// empty lane's NaN reaches the final compare, which it fails.
     #[inline(always)]
     fn entry_distances(&self, ray: &BoxRay, t_max: f32) -> (u32, [f32; WIDTH]) {
         let mut near = Vec4::ZERO;
         let mut far = Vec4::splat(t_max);
         for axis in 0..3 {
-            let (near_planes, far_planes) = if ray.negative[axis] {
-                (self.max[axis], self.min[axis])
-            } else {
-                (self.min[axis], self.max[axis])
-            };
             let origin = Vec4::splat(ray.origin[axis]);
             let inv_dir = Vec4::splat(ray.inv_dir[axis]);
-            let t0 = (Vec4::from_array(near_planes) - origin) * inv_dir;
-            let t1 = (Vec4::from_array(far_planes) - origin) * inv_dir;
-            near = t0.max(near);
-            far = t1.min(far);
+            let t_min_plane = (Vec4::from_array(self.min[axis]) - origin) * inv_dir;
+            let t_max_plane = (Vec4::from_array(self.max[axis]) - origin) * inv_dir;
+            near = near.max(t_min_plane.min(t_max_plane));
+            far = far.min(t_min_plane.max(t_max_plane));
         }
         (near.cmple(far).bitmask(), near.to_array())
     }
 }
 
-/// A ray prepared for box tests: f32 origin, reciprocal direction and its signs.
+/// A ray prepared for box tests: f32 origin and reciprocal direction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BoxRay {
     origin: [f32; 3],
     inv_dir: [f32; 3],
-    negative: [bool; 3],
 }
 
 impl BoxRay {
@@ -115,11 +116,9 @@ impl BoxRay {
         // branch `|x| ≤ ε ? sign(x)/ε : 1/x`.
         let tiny = dir.abs().cmple(Vec3A::splat(f32::EPSILON));
         let inv_dir = Vec3A::select(tiny, dir.signum() / f32::EPSILON, dir.recip());
-        let negative = inv_dir.cmplt(Vec3A::ZERO).bitmask();
         Some(BoxRay {
             origin: origin.to_array(),
             inv_dir: inv_dir.to_array(),
-            negative: [0, 1, 2].map(|axis| negative & (1 << axis) != 0),
         })
     }
 }
