@@ -387,8 +387,10 @@ fn refine_deflated(
             }
         }
         let (mut du, mut dv) = solve_2x2(a, b, c, e, -current.f1, -current.f2).ok_or(nearest)?;
-        let step = du.abs().max(dv.abs());
-        if step > max_step {
+        // Tested per component first: the common short step skips the maximum (whose NaN
+        // handling costs more than the two compares).
+        if du.abs() > max_step || dv.abs() > max_step {
+            let step = du.abs().max(dv.abs());
             du *= max_step / step;
             dv *= max_step / step;
         }
@@ -525,13 +527,16 @@ impl NewtonRoot {
 /// which is finite and close to the minimum-norm solution. `None` if J is zero.
 fn solve_2x2(a: f64, b: f64, c: f64, e: f64, p: f64, q: f64) -> Option<(f64, f64)> {
     let norm2 = a * a + b * b + c * c + e * e;
+    let det = a * e - b * c;
+    // Holds only for 0 < norm2 < ∞ (false for NaN and ∞; norm2 = 0 means every square
+    // rounded to 0, and then so did the products in det), so the common case needs no test of
+    // norm2 first.
+    if det.abs() > 1e-12 * norm2 {
+        return Some(((e * p - b * q) / det, (a * q - c * p) / det));
+    }
     // A sum of squares is ≥ 0 or NaN: finite and positive exactly when in (0, ∞).
     if !(norm2 > 0.0 && norm2 < f64::INFINITY) {
         return None;
-    }
-    let det = a * e - b * c;
-    if det.abs() > 1e-12 * norm2 {
-        return Some(((e * p - b * q) / det, (a * q - c * p) / det));
     }
     // Normal equations: M = JᵀJ + λI, g = Jᵀr.
     let lambda = 1e-12 * norm2;
@@ -718,6 +723,22 @@ mod tests {
             // ∂S/∂u × ∂S/∂v points down the axis.
             assert!(hit.normal.z < -0.999, "normal {:?}", hit.normal);
         }
+    }
+
+    /// The solve's fast path does not test ‖J‖² ∈ (0, ∞) first: Jacobians whose squares
+    /// underflow, or with an infinite or NaN entry, still give `None`; squares just above the
+    /// underflow are solved.
+    #[test]
+    fn solve_rejects_underflowing_and_non_finite_jacobians() {
+        assert!(solve_2x2(1e-170, 0.0, 0.0, 1e-170, 1.0, 1.0).is_none());
+        assert!(solve_2x2(1e-170, 1e-170, -1e-170, 1e-170, 1.0, 1.0).is_none());
+        assert!(solve_2x2(f64::INFINITY, 0.0, 0.0, 1.0, 1.0, 1.0).is_none());
+        assert!(solve_2x2(1.0, f64::NAN, 0.0, 1.0, 1.0, 1.0).is_none());
+        let (x, y) = solve_2x2(1e-150, 0.0, 0.0, 1e-150, 1e-150, 2e-150).unwrap();
+        assert!(
+            (x - 1.0).abs() < 1e-15 && (y - 2.0).abs() < 1e-15,
+            "{x} {y}"
+        );
     }
 
     #[test]
