@@ -238,31 +238,63 @@ impl BezierPatch {
         self.eval_second_derivatives_de_casteljau(u, v)
     }
 
+    /// The bicubic case of [`Self::eval_second_derivatives`], in the lanes of
+    /// [`Self::eval_derivatives_bicubic`] (and with its operations for S, Sᵤ, Sᵥ): x and y
+    /// together, then z, with a line's (value.z, slope.z) in one register.
     #[inline]
     fn eval_second_derivatives_bicubic(&self, u: f64, v: f64) -> PatchDerivatives {
-        let ((bu, du), d2u) = (cubic_basis(u), cubic_second_derivative_basis(u));
-        let ((bv, dv), d2v) = (cubic_basis(v), cubic_second_derivative_basis(v));
-        let mut d = PatchDerivatives {
-            point: DVec3::ZERO,
-            du: DVec3::ZERO,
-            dv: DVec3::ZERO,
-            duu: DVec3::ZERO,
-            duv: DVec3::ZERO,
-            dvv: DVec3::ZERO,
+        let Some(p) = self.points.first_chunk::<16>() else {
+            // Unreachable: a bicubic patch has 16 points.
+            return self.eval_second_derivatives_de_casteljau(u, v);
         };
-        for (i, line) in self.points.chunks_exact(4).enumerate().take(4) {
-            let sum =
-                |w: [f64; 4]| w[0] * line[0] + w[1] * line[1] + w[2] * line[2] + w[3] * line[3];
+        let (b, d) = cubic_basis(F64x2::new(u, v));
+        let d2 = cubic_second_derivative_basis(F64x2::new(u, v));
+        let (bu, du, d2u) = (
+            b.map(F64x2::splat_lo),
+            d.map(F64x2::splat_lo),
+            d2.map(F64x2::splat_lo),
+        );
+        let (bv, dv, d2v) = (
+            b.map(F64x2::splat_hi),
+            d.map(F64x2::splat_hi),
+            d2.map(F64x2::splat_hi),
+        );
+        let bdu: [F64x2; 4] = std::array::from_fn(|j| b[j].zip_lo(d[j]));
+        let zero = F64x2::splat(0.0);
+        let (lines, _) = p.as_chunks::<4>();
+        let (mut point_xy, mut du_xy, mut dv_xy) = (zero, zero, zero);
+        let (mut duu_xy, mut duv_xy, mut dvv_xy) = (zero, zero, zero);
+        for (i, line) in lines.iter().enumerate() {
+            let xy = |j: usize| F64x2::xy(line[j]);
+            let sum = |w: [F64x2; 4]| w[0] * xy(0) + w[1] * xy(1) + w[2] * xy(2) + w[3] * xy(3);
             let (value, slope, curvature) = (sum(bu), sum(du), sum(d2u));
-            // The order of `eval_derivatives_bicubic`, so that S, Sᵤ, Sᵥ agree bit for bit.
-            d.point += bv[i] * value;
-            d.dv += dv[i] * value;
-            d.du += bv[i] * slope;
-            d.duu += bv[i] * curvature;
-            d.duv += dv[i] * slope;
-            d.dvv += d2v[i] * value;
+            point_xy = point_xy + bv[i] * value;
+            dv_xy = dv_xy + dv[i] * value;
+            du_xy = du_xy + bv[i] * slope;
+            duu_xy = duu_xy + bv[i] * curvature;
+            duv_xy = duv_xy + dv[i] * slope;
+            dvv_xy = dvv_xy + d2v[i] * value;
         }
-        d
+        // (S.z, Sᵤ.z) and (Sᵥ.z, Sᵤᵥ.z); Sᵤᵤ.z and Sᵥᵥ.z in low lanes.
+        let (mut point_du_z, mut dv_duv_z, mut duu_z, mut dvv_z) = (zero, zero, zero, zero);
+        for (i, line) in lines.iter().enumerate() {
+            let z = |j: usize| F64x2::splat(line[j].z);
+            let value_slope = bdu[0] * z(0) + bdu[1] * z(1) + bdu[2] * z(2) + bdu[3] * z(3);
+            let curvature = d2u[0] * z(0) + d2u[1] * z(1) + d2u[2] * z(2) + d2u[3] * z(3);
+            point_du_z = point_du_z + bv[i] * value_slope;
+            dv_duv_z = dv_duv_z + dv[i] * value_slope;
+            duu_z = duu_z.add_lo(bv[i].mul_lo(curvature));
+            dvv_z = dvv_z.add_lo(d2v[i].mul_lo(value_slope));
+        }
+        let vector = |xy: F64x2, z: f64| DVec3::new(xy.lo(), xy.hi(), z);
+        PatchDerivatives {
+            point: vector(point_xy, point_du_z.lo()),
+            du: vector(du_xy, point_du_z.hi()),
+            dv: vector(dv_xy, dv_duv_z.lo()),
+            duu: vector(duu_xy, duu_z.lo()),
+            duv: vector(duv_xy, dv_duv_z.hi()),
+            dvv: vector(dvv_xy, dvv_z.lo()),
+        }
     }
 
     /// [`Self::eval_second_derivatives`] by de Casteljau, for any degree.
@@ -680,10 +712,19 @@ where
 
 /// The second derivatives of the cubic Bernstein polynomials,
 /// d²Bᵢ³/dt² = 6(Bᵢ₋₂¹ − 2Bᵢ₋₁¹ + Bᵢ¹) = (6s, 6(t − 2s), 6(s − 2t), 6t) with s = 1 − t.
-#[inline]
-fn cubic_second_derivative_basis(t: f64) -> [f64; 4] {
-    let s = 1.0 - t;
-    [6.0 * s, 6.0 * (t - 2.0 * s), 6.0 * (s - 2.0 * t), 6.0 * t]
+#[inline(always)]
+fn cubic_second_derivative_basis<T>(t: T) -> [T; 4]
+where
+    T: Copy + From<f64> + Sub<Output = T> + Mul<Output = T>,
+{
+    let c = T::from;
+    let s = c(1.0) - t;
+    [
+        c(6.0) * s,
+        c(6.0) * (t - c(2.0) * s),
+        c(6.0) * (s - c(2.0) * t),
+        c(6.0) * t,
+    ]
 }
 
 #[cfg(test)]
@@ -801,24 +842,32 @@ mod tests {
         }
     }
 
-    /// The bicubic sum of [`BezierPatch::eval_derivatives`] in scalars, one coordinate at a
-    /// time: the reference that the lane arithmetic must reproduce bit for bit.
-    fn bicubic_by_scalar_sums(p: &BezierPatch, u: f64, v: f64) -> PatchPoint {
-        let (bu, du) = cubic_basis(u);
-        let (bv, dv) = cubic_basis(v);
-        let (mut point, mut s_u, mut s_v) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+    /// The bicubic sums of [`BezierPatch::eval_second_derivatives`] (and, for S, Sᵤ, Sᵥ, of
+    /// [`BezierPatch::eval_derivatives`]) in scalars, one coordinate at a time: the reference
+    /// that the lane arithmetic must reproduce bit for bit.
+    fn bicubic_by_scalar_sums(p: &BezierPatch, u: f64, v: f64) -> PatchDerivatives {
+        let ((bu, du), d2u) = (cubic_basis(u), cubic_second_derivative_basis(u));
+        let ((bv, dv), d2v) = (cubic_basis(v), cubic_second_derivative_basis(v));
+        let mut d = PatchDerivatives {
+            point: DVec3::ZERO,
+            du: DVec3::ZERO,
+            dv: DVec3::ZERO,
+            duu: DVec3::ZERO,
+            duv: DVec3::ZERO,
+            dvv: DVec3::ZERO,
+        };
         for (i, line) in p.points().chunks_exact(4).enumerate() {
-            let value = bu[0] * line[0] + bu[1] * line[1] + bu[2] * line[2] + bu[3] * line[3];
-            let slope = du[0] * line[0] + du[1] * line[1] + du[2] * line[2] + du[3] * line[3];
-            point += bv[i] * value;
-            s_v += dv[i] * value;
-            s_u += bv[i] * slope;
+            let sum =
+                |w: [f64; 4]| w[0] * line[0] + w[1] * line[1] + w[2] * line[2] + w[3] * line[3];
+            let (value, slope, curvature) = (sum(bu), sum(du), sum(d2u));
+            d.point += bv[i] * value;
+            d.dv += dv[i] * value;
+            d.du += bv[i] * slope;
+            d.duu += bv[i] * curvature;
+            d.duv += dv[i] * slope;
+            d.dvv += d2v[i] * value;
         }
-        PatchPoint {
-            point,
-            du: s_u,
-            dv: s_v,
-        }
+        d
     }
 
     /// Bit-identical to the scalar sums on the teapot, over Newton's whole region
@@ -826,7 +875,11 @@ mod tests {
     /// additions to the zero accumulators keep), and for a patch with zero coordinates.
     #[test]
     fn bicubic_lanes_match_the_scalar_sums_bit_for_bit() {
-        let bits = |p: PatchPoint| [p.point, p.du, p.dv].map(|d| d.to_array().map(f64::to_bits));
+        let bits = |v: &[DVec3]| -> Vec<u64> {
+            v.iter()
+                .flat_map(|d| d.to_array().map(f64::to_bits))
+                .collect()
+        };
         let mut patches = teapot();
         patches.push(BezierPatch::from_fn(3, 3, |i, j| {
             DVec3::new(j as f64, 0.0, -(i as f64))
@@ -842,9 +895,16 @@ mod tests {
         params.extend((0..40).map(|_| (2.0 * rng.next_f64() - 0.5, 2.0 * rng.next_f64() - 0.5)));
         for p in &patches {
             for &(u, v) in &params {
+                let r = bicubic_by_scalar_sums(p, u, v);
+                let (d, d2) = (p.eval_derivatives(u, v), p.eval_second_derivatives(u, v));
                 assert_eq!(
-                    bits(p.eval_derivatives(u, v)),
-                    bits(bicubic_by_scalar_sums(p, u, v)),
+                    bits(&[d.point, d.du, d.dv]),
+                    bits(&[r.point, r.du, r.dv]),
+                    "at ({u}, {v})"
+                );
+                assert_eq!(
+                    bits(&[d2.point, d2.du, d2.dv, d2.duu, d2.duv, d2.dvv]),
+                    bits(&[r.point, r.du, r.dv, r.duu, r.duv, r.dvv]),
                     "at ({u}, {v})"
                 );
             }
