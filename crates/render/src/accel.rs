@@ -778,6 +778,17 @@ impl Accel {
         Some((box_ray, t_max))
     }
 
+    /// Boxes whose union holds all geometry (every hit lies in one of them): the BVH's, two
+    /// levels below its root (at most 16; the root's children for shallow trees). For culling
+    /// whole groups of rays before their BVH queries.
+    pub fn top_boxes(&self) -> Vec<Aabb> {
+        self.bvh
+            .top_boxes(2)
+            .into_iter()
+            .map(|(min, max)| Aabb::new(min.as_dvec3(), max.as_dvec3()))
+            .collect()
+    }
+
     /// The closest hit with t ∈ [ray.t_min, ray.t_max].
     pub fn intersect(&self, ray: &Ray, work: &mut Work) -> Option<SurfaceHit> {
         match &self.primitives {

@@ -13,7 +13,7 @@
 //! embree-ref's to the last bit of the direction.
 
 use glam::{DVec2, DVec3};
-use patchtrace_patch::Ray;
+use patchtrace_patch::{Aabb, Ray};
 
 /// A pinhole camera with a vertical field of view.
 #[derive(Clone, Debug, PartialEq)]
@@ -76,6 +76,32 @@ impl Camera {
 
     /// The film position (continuous pixel coordinates) where the point `p` projects, if it
     /// is in front of the camera.
+    /// Whether a ray through a film point in `[x0, x1] × [y0, y1]` (pixel coordinates, y
+    /// downward) may meet `b`; `false` only if none does. Seen from the eye, a box wholly in
+    /// front of it covers the convex hull of its projected corners (central projection keeps
+    /// convexity), so the rectangle misses the box if it misses the corners' bounding
+    /// rectangle. One pixel of margin covers rounding: it is ≥ 2⁻¹⁴ of the image's width or
+    /// height for any film `scene::check_film_limits` allows, and the f64 rounding of [`Camera::ray`]
+    /// and of the projection is ~2⁻⁵⁰ of it (the f32 slab tests' rounding is absorbed by the
+    /// BVH's padded boxes). A box reaching behind the eye plane is never excluded.
+    pub fn may_see(&self, [x0, x1, y0, y1]: [f64; 4], b: &Aabb) -> bool {
+        let (mut lo, mut hi) = (DVec2::INFINITY, DVec2::NEG_INFINITY);
+        for corner in 0..8 {
+            let p = DVec3::new(
+                if corner & 1 == 0 { b.min.x } else { b.max.x },
+                if corner & 2 == 0 { b.min.y } else { b.max.y },
+                if corner & 4 == 0 { b.min.z } else { b.max.z },
+            );
+            let Some(q) = self.project(p) else {
+                return true;
+            };
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+        // A NaN anywhere fails every comparison: not excluded.
+        !(hi.x < x0 - 1.0 || lo.x > x1 + 1.0 || hi.y < y0 - 1.0 || lo.y > y1 + 1.0)
+    }
+
     pub fn project(&self, p: DVec3) -> Option<DVec2> {
         let d = p - self.eye;
         let z = d.dot(self.forward);
@@ -131,6 +157,51 @@ mod tests {
         let r = c.ray(10, 7, DVec2::new(0.25, 0.75));
         let p = c.project(r.at(5.0)).unwrap();
         assert!((p - DVec2::new(10.25, 7.75)).length() < 1e-9);
+    }
+
+    /// `may_see` is conservative: whenever a ray through a film point of the rectangle (a
+    /// grid over it, its edges and corners included) meets the box, it says so; and it
+    /// does exclude boxes, including ones beside or behind the eye.
+    #[test]
+    fn may_see_never_excludes_a_box_a_ray_of_the_rectangle_meets() {
+        let c = camera();
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut random = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut excluded, mut met) = (0, 0);
+        for _ in 0..3000 {
+            // Boxes around the view, some reaching behind the eye at (0, −9, 4).
+            let centre = DVec3::new(
+                8.0 * random() - 4.0,
+                14.0 * random() - 12.0,
+                6.0 * random() - 1.0,
+            );
+            let half = DVec3::new(random(), random(), random()) * 1.5;
+            let b = Aabb::new(centre - half, centre + half);
+            let x0 = (random() * 60.0).floor();
+            let y0 = (random() * 44.0).floor();
+            let rect = [x0, x0 + 4.0, y0, y0 + 4.0];
+            let mut hit = false;
+            for i in 0..=16 {
+                for j in 0..=16 {
+                    let (fx, fy) = (x0 + f64::from(i) / 4.0, y0 + f64::from(j) / 4.0);
+                    let ray = c.ray(fx as u32, fy as u32, DVec2::new(fx.fract(), fy.fract()));
+                    hit |= b.intersect_ray(&ray).is_some();
+                }
+            }
+            let seen = c.may_see(rect, &b);
+            assert!(seen || !hit, "{b:?} excluded from {rect:?}, which sees it");
+            excluded += usize::from(!seen);
+            met += usize::from(hit);
+        }
+        assert!(
+            excluded > 1000 && met > 100,
+            "{excluded} excluded, {met} met"
+        );
     }
 
     #[test]

@@ -4,7 +4,7 @@
 
 use glam::DVec2;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use patchtrace_patch::Work;
+use patchtrace_patch::{Aabb, Ray, Work};
 use rayon::prelude::*;
 
 use crate::accel::Accel;
@@ -122,6 +122,7 @@ pub fn render_into(
         ProgressBar::hidden()
     };
     let exposure = scene.exposure.exp2();
+    let top_boxes = accel.top_boxes();
     // Bands of TILE rows are contiguous in the film: each band's tiles render in parallel
     // and the band copies them into its own rows, so no thread waits on a serial assembly
     // of the image (which took 10–20 ms of a 100 ms render at 1024×768).
@@ -145,9 +146,9 @@ pub fn render_into(
                     // the jitter of the R₂ sequence was computed for every pixel and dropped
                     // (27 of the tessellation method's 1 436 instructions per camera ray).
                     let r = if options.spp > 1 {
-                        render_tile::<true>(&ctx, options, *tile, exposure)
+                        render_tile::<true>(&ctx, options, *tile, &top_boxes, exposure)
                     } else {
-                        render_tile::<false>(&ctx, options, *tile, exposure)
+                        render_tile::<false>(&ctx, options, *tile, &top_boxes, exposure)
                     };
                     bar.inc(1);
                     r
@@ -181,13 +182,29 @@ pub fn render_into(
 
 /// Renders one tile; `JITTERED`: spp > 1 samples placed by the R₂ sequence, otherwise one
 /// sample through each pixel centre.
+///
+/// Camera rays of a tile that sees none of `top_boxes` ([`Accel::top_boxes`], checked by
+/// [`Camera::may_see`](crate::camera::Camera::may_see)) miss all geometry: they are resolved without a BVH query, with the
+/// same (empty) hit and work the query would have given. A simple form of frustum culling
+/// for coherent camera rays (Reshetov, Soupikov, Hurley, "Multi-level ray tracing
+/// algorithm", SIGGRAPH 2005).
 fn render_tile<const JITTERED: bool>(
     ctx: &Context,
     options: &RenderOptions,
     [x0, x1, y0, y1]: [u32; 4],
+    top_boxes: &[Aabb],
     exposure: f64,
 ) -> (Vec<(Color, Aov)>, RenderCounters) {
     let camera = &ctx.scene.camera;
+    let rect = [x0, x1, y0, y1].map(f64::from);
+    let may_hit = top_boxes.iter().any(|b| camera.may_see(rect, b));
+    let intersect = |ray: &Ray, work: &mut Work| {
+        if may_hit {
+            ctx.accel.intersect(ray, work)
+        } else {
+            None
+        }
+    };
     let spp = if JITTERED { options.spp } else { 1 };
     let mut counters = RenderCounters::default();
     let mut pixels = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
@@ -212,7 +229,7 @@ fn render_tile<const JITTERED: bool>(
                 let mut sampler = Sampler::new(x, y, s, options.seed);
                 let ray = camera.ray(x, y, offset);
                 let mut work = Work::default();
-                let hit = ctx.accel.intersect(&ray, &mut work);
+                let hit = intersect(&ray, &mut work);
                 pixel_work += work;
                 if !JITTERED {
                     // The one sample is the centre ray of the AOVs.
@@ -227,11 +244,14 @@ fn render_tile<const JITTERED: bool>(
             let mut camera_rays = spp;
             if JITTERED && options.aovs {
                 let ray = camera.ray(x, y, DVec2::splat(0.5));
-                let hit = ctx.accel.intersect(&ray, &mut pixel_work);
+                let hit = intersect(&ray, &mut pixel_work);
                 camera_rays += 1;
                 aov.record(hit.as_ref());
             }
             counters.rays.camera += u64::from(camera_rays);
+            if !may_hit {
+                counters.rays.camera_culled += u64::from(camera_rays);
+            }
             counters.work += pixel_work;
             aov.cost = pixel_work.total() as f32 / camera_rays as f32;
             // Exposure is a property of the shaded image, not of the debug views.

@@ -12,6 +12,9 @@ use patchtrace_patch::Work;
 pub struct RayCounts {
     /// From the camera (including the pixel-centre rays traced for AOVs).
     pub camera: u64,
+    /// Of `camera`, those resolved as misses without a BVH query: their tile sees none of
+    /// the geometry's top boxes (see `render::render_tile`).
+    pub camera_culled: u64,
     /// Towards lights (any-hit).
     pub shadow: u64,
     /// Mirror, glass and glossy reflections and refractions.
@@ -31,6 +34,7 @@ impl RayCounts {
 impl AddAssign for RayCounts {
     fn add_assign(&mut self, o: Self) {
         self.camera += o.camera;
+        self.camera_culled += o.camera_culled;
         self.shadow += o.shadow;
         self.specular += o.specular;
         self.diffuse += o.diffuse;
@@ -123,6 +127,7 @@ impl fmt::Display for Stats {
         let r = &self.counters.rays;
         writeln!(f, "  Rays")?;
         row(f, "Camera", r.camera.to_string())?;
+        row(f, "  of which culled by tile", r.camera_culled.to_string())?;
         row(f, "Shadow", r.shadow.to_string())?;
         row(f, "Specular (reflect, refract)", r.specular.to_string())?;
         row(f, "Diffuse bounces", r.diffuse.to_string())?;

@@ -322,6 +322,34 @@ impl WideBvh {
         self.nodes.len()
     }
 
+    /// Boxes whose union holds every primitive: those of the children `levels` (≥ 1) below
+    /// the root, or of leaves above that depth, as (min, max) in f32.
+    pub fn top_boxes(&self, levels: u32) -> Vec<(Vec3, Vec3)> {
+        let mut boxes = Vec::new();
+        if self.nodes.is_empty() {
+            return boxes;
+        }
+        let mut pending = vec![(0usize, 1u32)];
+        while let Some((index, level)) = pending.pop() {
+            let node = &self.nodes[index];
+            for lane in 0..WIDTH {
+                let min = Vec3::from_array([0, 1, 2].map(|axis| node.min[axis][lane]));
+                let max = Vec3::from_array([0, 1, 2].map(|axis| node.max[axis][lane]));
+                // An empty lane's NaN planes fail this.
+                if !min.cmple(max).all() {
+                    continue;
+                }
+                let link = node.child[lane];
+                if link.slot_index().is_none() && level < levels {
+                    pending.push((link.node_index(), level + 1));
+                } else {
+                    boxes.push((min, max));
+                }
+            }
+        }
+        boxes
+    }
+
     /// Whether `test` accepts a primitive slot whose leaf box the ray enters within
     /// [0, t_max] (any-hit queries: shadow and occlusion rays). Children are visited in
     /// lane order, not by distance: with no closest hit to find, the order only decides

@@ -242,6 +242,74 @@ fn image_is_identical_for_any_thread_count() {
     }
 }
 
+/// Rectangles of the film from which the camera sees none of the accelerator's top boxes
+/// (the tiles whose BVH queries the render loop skips) hold only misses, for every method,
+/// at the bench view and at a close view whose boxes reach behind the eye.
+#[test]
+fn film_rectangles_that_see_no_top_box_miss_everything() {
+    // (eye, look at, rectangles that must be culled: the close view culls none)
+    for (eye, look_at, min_culled) in [
+        ([0.0, -9.0, 4.0], [0.2, 0.0, 1.4], 100),
+        ([1.0, -2.0, 1.6], [0.0, 0.0, 1.2], 0),
+    ] {
+        let s = scene(&format!(
+            r#"
+[camera]
+eye = {eye:?}
+look_at = {look_at:?}
+fov = 35.0
+[film]
+width = 128
+height = 96
+spp = 1
+[ground]
+enabled = false
+[[object]]
+model = "teapot.bpt"
+"#
+        ));
+        for method in METHODS {
+            let accel = Accel::build(
+                &s.objects,
+                &AccelOptions {
+                    method,
+                    ..AccelOptions::default()
+                },
+                s.camera.eye.abs().max_element(),
+            );
+            let boxes = accel.top_boxes();
+            let (mut culled, mut kept) = (0, 0);
+            for size in [4, 8, 16] {
+                for y0 in (0..96).step_by(size) {
+                    for x0 in (0..128).step_by(size) {
+                        let rect = [x0, x0 + size, y0, y0 + size].map(|v| v as f64);
+                        if boxes.iter().any(|b| s.camera.may_see(rect, b)) {
+                            kept += 1;
+                            continue;
+                        }
+                        culled += 1;
+                        // Pixel centres and corners of the rectangle.
+                        for y in y0..y0 + size {
+                            for x in x0..x0 + size {
+                                for offset in [DVec2::splat(0.5), DVec2::ZERO, DVec2::ONE] {
+                                    let ray = s.camera.ray(x as u32, y as u32, offset);
+                                    let mut work = patchtrace_patch::Work::default();
+                                    let hit = accel.intersect(&ray, &mut work);
+                                    assert!(hit.is_none(), "{method:?}, {eye:?}: {x}, {y} hits");
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(
+                culled >= min_culled && kept > 20,
+                "{method:?}, {eye:?}: {culled} culled, {kept} kept"
+            );
+        }
+    }
+}
+
 /// A film rendered into again (as `patchtrace bench` does) holds exactly a fresh render:
 /// every pixel of the window, partial bands of tiles included, is overwritten.
 #[test]
