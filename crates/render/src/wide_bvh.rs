@@ -413,6 +413,12 @@ impl WideBvh {
             } else {
                 let node = &self.nodes[entry.link.node_index()];
                 let (hit, entry_t) = node.entry_distances(ray, t_max);
+                if hit.is_power_of_two() {
+                    // One child entered (the common case deep in the tree): no ordering.
+                    let k = hit.trailing_zeros() as usize;
+                    entry = node.child(k, entry_t[k]);
+                    continue;
+                }
                 // The children the ray enters, farthest first. Usually one or two are
                 // entered: insertion beats a sorting network.
                 let mut entered = [0usize; WIDTH];
