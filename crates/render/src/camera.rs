@@ -74,17 +74,12 @@ impl Camera {
         Ray::new(self.eye, d.normalize())
     }
 
-    /// The film position (continuous pixel coordinates) where the point `p` projects, if it
-    /// is in front of the camera.
-    /// Whether a ray through a film point in `[x0, x1] × [y0, y1]` (pixel coordinates, y
-    /// downward) may meet `b`; `false` only if none does. Seen from the eye, a box wholly in
-    /// front of it covers the convex hull of its projected corners (central projection keeps
-    /// convexity), so the rectangle misses the box if it misses the corners' bounding
-    /// rectangle. One pixel of margin covers rounding: it is ≥ 2⁻¹⁴ of the image's width or
-    /// height for any film `scene::check_film_limits` allows, and the f64 rounding of [`Camera::ray`]
-    /// and of the projection is ~2⁻⁵⁰ of it (the f32 slab tests' rounding is absorbed by the
-    /// BVH's padded boxes). A box reaching behind the eye plane is never excluded.
-    pub fn may_see(&self, [x0, x1, y0, y1]: [f64; 4], b: &Aabb) -> bool {
+    /// Where on the film rays may meet `b`: the bounding rectangle of its projected
+    /// corners, or the whole plane for a box reaching behind the eye plane. Seen from the
+    /// eye, a box wholly in front of it covers the convex hull of its projected corners
+    /// (central projection keeps convexity), so a ray whose film point lies outside that
+    /// rectangle misses the box.
+    pub fn footprint(&self, b: &Aabb) -> Footprint {
         let (mut lo, mut hi) = (DVec2::INFINITY, DVec2::NEG_INFINITY);
         for corner in 0..8 {
             let p = DVec3::new(
@@ -92,16 +87,28 @@ impl Camera {
                 if corner & 2 == 0 { b.min.y } else { b.max.y },
                 if corner & 4 == 0 { b.min.z } else { b.max.z },
             );
-            let Some(q) = self.project(p) else {
-                return true;
-            };
-            lo = lo.min(q);
-            hi = hi.max(q);
+            match self.project(p) {
+                Some(q) if q.is_finite() => {
+                    lo = lo.min(q);
+                    hi = hi.max(q);
+                }
+                _ => return Footprint::EVERYWHERE,
+            }
         }
-        // A NaN anywhere fails every comparison: not excluded.
-        !(hi.x < x0 - 1.0 || lo.x > x1 + 1.0 || hi.y < y0 - 1.0 || lo.y > y1 + 1.0)
+        Footprint {
+            x: [lo.x, hi.x],
+            y: [lo.y, hi.y],
+        }
     }
 
+    /// Whether a ray through a film point in `[x0, x1] × [y0, y1]` may meet `b`; `false` only
+    /// if none does (see [`Camera::footprint`] and [`Footprint::may_meet`]).
+    pub fn may_see(&self, rect: [f64; 4], b: &Aabb) -> bool {
+        self.footprint(b).may_meet(rect)
+    }
+
+    /// The film position (continuous pixel coordinates) where the point `p` projects, if it
+    /// is in front of the camera.
     pub fn project(&self, p: DVec3) -> Option<DVec2> {
         let d = p - self.eye;
         let z = d.dot(self.forward);
@@ -112,6 +119,35 @@ impl Camera {
         let sx = d.dot(self.right) / z / (self.tan_half_fov * w / h);
         let sy = d.dot(self.up) / z / self.tan_half_fov;
         Some(DVec2::new((sx + 1.0) * 0.5 * w, (1.0 - sy) * 0.5 * h))
+    }
+}
+
+/// The film rectangle outside which no camera ray meets a box ([`Camera::footprint`]), in
+/// continuous pixel coordinates (y downward).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Footprint {
+    x: [f64; 2],
+    y: [f64; 2],
+}
+
+impl Footprint {
+    /// Every film point.
+    pub const EVERYWHERE: Footprint = Footprint {
+        x: [f64::NEG_INFINITY, f64::INFINITY],
+        y: [f64::NEG_INFINITY, f64::INFINITY],
+    };
+
+    /// Whether a ray through a film point in `[x0, x1] × [y0, y1]` may meet the box; `false`
+    /// only if none does. One pixel of margin covers rounding: it is ≥ 2⁻¹⁴ of the image's
+    /// width or height for any film `scene::check_film_limits` allows, while the f64
+    /// rounding of [`Camera::ray`] and of the projection is ~2⁻⁵⁰ of it (the f32 slab tests'
+    /// rounding is absorbed by the BVH's padded boxes).
+    #[inline]
+    pub fn may_meet(&self, [x0, x1, y0, y1]: [f64; 4]) -> bool {
+        !(self.x[1] < x0 - 1.0
+            || self.x[0] > x1 + 1.0
+            || self.y[1] < y0 - 1.0
+            || self.y[0] > y1 + 1.0)
     }
 }
 

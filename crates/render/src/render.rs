@@ -4,10 +4,11 @@
 
 use glam::DVec2;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use patchtrace_patch::{Aabb, Ray, Work};
+use patchtrace_patch::{Ray, Work};
 use rayon::prelude::*;
 
 use crate::accel::Accel;
+use crate::camera::Footprint;
 use crate::film::{Aov, Film};
 use crate::integrator::{Context, IntegratorKind, heat_color};
 use crate::material::Color;
@@ -122,7 +123,11 @@ pub fn render_into(
         ProgressBar::hidden()
     };
     let exposure = scene.exposure.exp2();
-    let top_boxes = accel.top_boxes();
+    let footprints: Vec<Footprint> = accel
+        .top_boxes()
+        .iter()
+        .map(|b| camera.footprint(b))
+        .collect();
     // Bands of TILE rows are contiguous in the film: each band's tiles render in parallel
     // and the band copies them into its own rows, so no thread waits on a serial assembly
     // of the image (which took 10–20 ms of a 100 ms render at 1024×768).
@@ -146,9 +151,9 @@ pub fn render_into(
                     // the jitter of the R₂ sequence was computed for every pixel and dropped
                     // (27 of the tessellation method's 1 436 instructions per camera ray).
                     let r = if options.spp > 1 {
-                        render_tile::<true>(&ctx, options, *tile, &top_boxes, exposure)
+                        render_tile::<true>(&ctx, options, *tile, &footprints, exposure)
                     } else {
-                        render_tile::<false>(&ctx, options, *tile, &top_boxes, exposure)
+                        render_tile::<false>(&ctx, options, *tile, &footprints, exposure)
                     };
                     bar.inc(1);
                     r
@@ -183,21 +188,23 @@ pub fn render_into(
 /// Renders one tile; `JITTERED`: spp > 1 samples placed by the R₂ sequence, otherwise one
 /// sample through each pixel centre.
 ///
-/// Camera rays of a tile that sees none of `top_boxes` ([`Accel::top_boxes`], checked by
-/// [`Camera::may_see`](crate::camera::Camera::may_see)) miss all geometry: they are resolved without a BVH query, with the
-/// same (empty) hit and work the query would have given. A simple form of frustum culling
-/// for coherent camera rays (Reshetov, Soupikov, Hurley, "Multi-level ray tracing
-/// algorithm", SIGGRAPH 2005).
+/// Camera rays of a tile outside the film footprints of all the BVH's top boxes
+/// ([`Accel::top_boxes`], [`Camera::footprint`], computed once per render) miss all
+/// geometry: they are resolved without a BVH query, with the same (empty) hit and work the query would have
+/// given. A simple form of frustum culling for coherent camera rays (Reshetov, Soupikov,
+/// Hurley, "Multi-level ray tracing algorithm", SIGGRAPH 2005).
+///
+/// [`Camera::footprint`]: crate::camera::Camera::footprint
 fn render_tile<const JITTERED: bool>(
     ctx: &Context,
     options: &RenderOptions,
     [x0, x1, y0, y1]: [u32; 4],
-    top_boxes: &[Aabb],
+    footprints: &[Footprint],
     exposure: f64,
 ) -> (Vec<(Color, Aov)>, RenderCounters) {
     let camera = &ctx.scene.camera;
     let rect = [x0, x1, y0, y1].map(f64::from);
-    let may_hit = top_boxes.iter().any(|b| camera.may_see(rect, b));
+    let may_hit = footprints.iter().any(|f| f.may_meet(rect));
     let intersect = |ray: &Ray, work: &mut Work| {
         if may_hit {
             ctx.accel.intersect(ray, work)
