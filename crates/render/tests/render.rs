@@ -17,16 +17,20 @@ fn scene(text: &str) -> Scene {
     Scene::from_str_in(text, "test.toml", &assets()).unwrap()
 }
 
-fn render_with(scene: &Scene, method: Method, options: &RenderOptions) -> Film {
-    let accel = Accel::build(
+/// The accelerator of `scene` for `method`, with the default tolerance and grid.
+fn accel_with(scene: &Scene, method: Method) -> Accel {
+    Accel::build(
         &scene.objects,
         &AccelOptions {
             method,
             ..AccelOptions::default()
         },
         scene.camera.eye.abs().max_element(),
-    );
-    render(scene, &accel, options).0
+    )
+}
+
+fn render_with(scene: &Scene, method: Method, options: &RenderOptions) -> Film {
+    render(scene, &accel_with(scene, method), options).0
 }
 
 const METHODS: [Method; 3] = Method::ALL;
@@ -269,14 +273,7 @@ model = "teapot.bpt"
 "#
         ));
         for method in METHODS {
-            let accel = Accel::build(
-                &s.objects,
-                &AccelOptions {
-                    method,
-                    ..AccelOptions::default()
-                },
-                s.camera.eye.abs().max_element(),
-            );
+            let accel = accel_with(&s, method);
             let boxes = accel.top_boxes();
             let (mut culled, mut kept) = (0, 0);
             for size in [4, 8, 16] {
