@@ -138,10 +138,12 @@ impl Footprint {
     };
 
     /// Whether a ray through a film point in `[x0, x1] × [y0, y1]` may meet the box; `false`
-    /// only if none does. One pixel of margin covers rounding: it is ≥ 2⁻¹⁴ of the image's
-    /// width or height for any film `scene::check_film_limits` allows, while the f64
-    /// rounding of [`Camera::ray`] and of the projection is ~2⁻⁵⁰ of it (the f32 slab tests'
-    /// rounding is absorbed by the BVH's padded boxes).
+    /// only if none does. One pixel of margin covers the f64 rounding of [`Camera::ray`]
+    /// and of the projection: a pixel is ≥ 2⁻¹⁴ of the image's width or height for any film
+    /// `scene::check_film_limits` allows, the rounding ~2⁻⁵⁰ of it. The f32 box and triangle
+    /// tests see rays rounded to f32, but the BVH's boxes are padded by 16·ε_f32·reach
+    /// (`Accel::build`), more than that rounding moves a ray anywhere within the scene: a ray
+    /// that misses a padded box passes too far from what it holds for any f32 test to hit.
     #[inline]
     pub fn may_meet(&self, [x0, x1, y0, y1]: [f64; 4]) -> bool {
         !(self.x[1] < x0 - 1.0
