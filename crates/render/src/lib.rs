@@ -1,7 +1,7 @@
 //! The patchtrace renderer, in the style of pbrt-v4: a scene file is loaded into patches
 //! ([`scene`]), prepared for one intersection method under a BVH ([`accel`]), and rendered
-//! ([`render`](mod@render)) by an [`integrator`] through a pinhole [`camera`] onto a [`film`] that is
-//! written by [`output`]; [`stats`] reports what it cost.
+//! ([`render`](mod@render)) by an [`integrator`] through a pinhole [`camera`] onto a
+//! [`film`] that is written by [`output`]; [`stats`] reports what it cost.
 //!
 //! Data flows one way: scene → accel → integrator → film → output.
 
