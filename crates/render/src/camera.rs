@@ -101,12 +101,6 @@ impl Camera {
         }
     }
 
-    /// Whether a ray through a film point in `[x0, x1] × [y0, y1]` may meet `b`; `false` only
-    /// if none does (see [`Camera::footprint`] and [`Footprint::may_meet`]).
-    pub fn may_see(&self, rect: [f64; 4], b: &Aabb) -> bool {
-        self.footprint(b).may_meet(rect)
-    }
-
     /// The film position (continuous pixel coordinates) where the point `p` projects, if it
     /// is in front of the camera.
     pub fn project(&self, p: DVec3) -> Option<DVec2> {
@@ -197,11 +191,11 @@ mod tests {
         assert!((p - DVec2::new(10.25, 7.75)).length() < 1e-9);
     }
 
-    /// `may_see` is conservative: whenever a ray through a film point of the rectangle (a
-    /// grid over it, its edges and corners included) meets the box, it says so; and it
-    /// does exclude boxes, including ones beside or behind the eye.
+    /// Footprints are conservative: whenever a ray through a film point of the rectangle (a
+    /// grid over it, its edges and corners included) meets the box, `may_meet` says so; and
+    /// it does exclude boxes, including ones beside or behind the eye.
     #[test]
-    fn may_see_never_excludes_a_box_a_ray_of_the_rectangle_meets() {
+    fn footprint_never_excludes_a_box_a_ray_of_the_rectangle_meets() {
         let c = camera();
         let mut state = 0x2545_f491_4f6c_dd1du64;
         let mut random = move || {
@@ -231,7 +225,7 @@ mod tests {
                     hit |= b.intersect_ray(&ray).is_some();
                 }
             }
-            let seen = c.may_see(rect, &b);
+            let seen = c.footprint(&b).may_meet(rect);
             assert!(seen || !hit, "{b:?} excluded from {rect:?}, which sees it");
             excluded += usize::from(!seen);
             met += usize::from(hit);

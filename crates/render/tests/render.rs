@@ -274,13 +274,17 @@ model = "teapot.bpt"
         ));
         for method in METHODS {
             let accel = accel_with(&s, method);
-            let boxes = accel.top_boxes();
+            let footprints: Vec<_> = accel
+                .top_boxes()
+                .iter()
+                .map(|b| s.camera.footprint(b))
+                .collect();
             let (mut culled, mut kept) = (0, 0);
             for size in [4, 8, 16] {
                 for y0 in (0..96).step_by(size) {
                     for x0 in (0..128).step_by(size) {
                         let rect = [x0, x0 + size, y0, y0 + size].map(|v| v as f64);
-                        if boxes.iter().any(|b| s.camera.may_see(rect, b)) {
+                        if footprints.iter().any(|f| f.may_meet(rect)) {
                             kept += 1;
                             continue;
                         }
