@@ -190,9 +190,9 @@ pub fn render_into(
 ///
 /// Camera rays of a tile outside the film footprints of all the BVH's top boxes
 /// ([`Accel::top_boxes`], [`Camera::footprint`], computed once per render) miss all
-/// geometry: they are resolved without a BVH query, with the same (empty) hit and work the query would have
-/// given. A simple form of frustum culling for coherent camera rays (Reshetov, Soupikov,
-/// Hurley, "Multi-level ray tracing algorithm", SIGGRAPH 2005).
+/// geometry: they are resolved without a BVH query, with the same (empty) hit and work the
+/// query would have given. A simple form of frustum culling for coherent camera rays
+/// (Reshetov, Soupikov, Hurley, "Multi-level ray tracing algorithm", SIGGRAPH 2005).
 ///
 /// [`Camera::footprint`]: crate::camera::Camera::footprint
 fn render_tile<const JITTERED: bool>(
