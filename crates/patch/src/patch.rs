@@ -168,50 +168,86 @@ impl BezierPatch {
         self.eval_derivatives_de_casteljau(u, v)
     }
 
-    /// The bicubic case of [`Self::eval_derivatives`]: the x and y coordinates in the two
-    /// lanes of an [`F64x2`], the z coordinates of a line's value and u-slope together in
-    /// another, each lane with the operations, in the order, of the scalar sum
-    /// S = Σᵢ Bᵢ³(v) Σⱼ Bⱼ³(u) P[i][j] (so the result is that sum's, bit for bit).
+    /// The bicubic case of [`Self::eval_derivatives`]: [`Self::bicubic_sums`] without the
+    /// second derivatives.
     #[inline]
     fn eval_derivatives_bicubic(&self, u: f64, v: f64) -> PatchPoint {
-        let Some(p) = self.points.first_chunk::<16>() else {
+        let Some(d) = self.bicubic_sums::<false>(u, v) else {
             // Unreachable: a bicubic patch has 16 points.
             return self.eval_derivatives_de_casteljau(u, v);
         };
+        PatchPoint {
+            point: d.point,
+            du: d.du,
+            dv: d.dv,
+        }
+    }
+
+    /// S, Sᵤ, Sᵥ and, with `SECOND`, Sᵤᵤ, Sᵤᵥ, Sᵥᵥ of a bicubic patch (`None` for any other
+    /// number of points; the second derivatives are zero without `SECOND`). The x and y
+    /// coordinates are summed in the two lanes of an [`F64x2`], then the z coordinates with a
+    /// line's (value.z, slope.z) together in another, each lane with the operations, in the
+    /// order, of the scalar sum S = Σᵢ Bᵢ³(v) Σⱼ Bⱼ³(u) P[i][j] (so the results are that
+    /// sum's, bit for bit, and the first derivatives the same with or without `SECOND`).
+    #[inline(always)]
+    fn bicubic_sums<const SECOND: bool>(&self, u: f64, v: f64) -> Option<PatchDerivatives> {
+        let p = self.points.first_chunk::<16>()?;
         // The bases in u (low lanes) and v (high lanes) at once, then splat over both lanes.
         let (b, d) = cubic_basis(F64x2::new(u, v));
-        let bu = b.map(F64x2::splat_lo);
-        let du = d.map(F64x2::splat_lo);
-        let bv = b.map(F64x2::splat_hi);
-        let dv = d.map(F64x2::splat_hi);
+        let d2 = cubic_second_derivative_basis(F64x2::new(u, v));
+        let (bu, du, d2u) = (
+            b.map(F64x2::splat_lo),
+            d.map(F64x2::splat_lo),
+            d2.map(F64x2::splat_lo),
+        );
+        let (bv, dv, d2v) = (
+            b.map(F64x2::splat_hi),
+            d.map(F64x2::splat_hi),
+            d2.map(F64x2::splat_hi),
+        );
         // (Bⱼ³(u), dBⱼ³/du): the weights of a line's (value.z, slope.z).
         let bdu: [F64x2; 4] = std::array::from_fn(|j| b[j].zip_lo(d[j]));
         let zero = F64x2::splat(0.0);
         let (lines, _) = p.as_chunks::<4>();
-        // x and y first, then z: 310 instructions per evaluation, against 317 in one pass
-        // (fewer registers spilled).
+        // x and y first, then z: 310 instructions per evaluation of S, Sᵤ, Sᵥ, against 317
+        // in one pass (fewer registers spilled).
         let (mut point_xy, mut du_xy, mut dv_xy) = (zero, zero, zero);
+        let (mut duu_xy, mut duv_xy, mut dvv_xy) = (zero, zero, zero);
         for (i, line) in lines.iter().enumerate() {
             let xy = |j: usize| F64x2::xy(line[j]);
-            let value_xy = bu[0] * xy(0) + bu[1] * xy(1) + bu[2] * xy(2) + bu[3] * xy(3);
-            let slope_xy = du[0] * xy(0) + du[1] * xy(1) + du[2] * xy(2) + du[3] * xy(3);
-            point_xy = point_xy + bv[i] * value_xy;
-            dv_xy = dv_xy + dv[i] * value_xy;
-            du_xy = du_xy + bv[i] * slope_xy;
+            let sum = |w: [F64x2; 4]| w[0] * xy(0) + w[1] * xy(1) + w[2] * xy(2) + w[3] * xy(3);
+            let (value, slope) = (sum(bu), sum(du));
+            point_xy = point_xy + bv[i] * value;
+            dv_xy = dv_xy + dv[i] * value;
+            du_xy = du_xy + bv[i] * slope;
+            if SECOND {
+                duu_xy = duu_xy + bv[i] * sum(d2u);
+                duv_xy = duv_xy + dv[i] * slope;
+                dvv_xy = dvv_xy + d2v[i] * value;
+            }
         }
-        // (S.z, ∂S/∂u.z), and ∂S/∂v.z in the low lane.
-        let (mut point_du_z, mut dv_z) = (zero, zero);
+        // (S.z, Sᵤ.z) and (Sᵥ.z, Sᵤᵥ.z); Sᵤᵤ.z and Sᵥᵥ.z in low lanes.
+        let (mut point_du_z, mut dv_duv_z, mut duu_z, mut dvv_z) = (zero, zero, zero, zero);
         for (i, line) in lines.iter().enumerate() {
             let z = |j: usize| F64x2::splat(line[j].z);
-            let value_slope_z = bdu[0] * z(0) + bdu[1] * z(1) + bdu[2] * z(2) + bdu[3] * z(3);
-            point_du_z = point_du_z + bv[i] * value_slope_z;
-            dv_z = dv_z.add_lo(dv[i].mul_lo(value_slope_z));
+            let sum = |w: [F64x2; 4]| w[0] * z(0) + w[1] * z(1) + w[2] * z(2) + w[3] * z(3);
+            let value_slope = sum(bdu);
+            point_du_z = point_du_z + bv[i] * value_slope;
+            dv_duv_z = dv_duv_z + dv[i] * value_slope;
+            if SECOND {
+                duu_z = duu_z.add_lo(bv[i].mul_lo(sum(d2u)));
+                dvv_z = dvv_z.add_lo(d2v[i].mul_lo(value_slope));
+            }
         }
-        PatchPoint {
-            point: DVec3::new(point_xy.lo(), point_xy.hi(), point_du_z.lo()),
-            du: DVec3::new(du_xy.lo(), du_xy.hi(), point_du_z.hi()),
-            dv: DVec3::new(dv_xy.lo(), dv_xy.hi(), dv_z.lo()),
-        }
+        let vector = |xy: F64x2, z: f64| DVec3::new(xy.lo(), xy.hi(), z);
+        Some(PatchDerivatives {
+            point: vector(point_xy, point_du_z.lo()),
+            du: vector(du_xy, point_du_z.hi()),
+            dv: vector(dv_xy, dv_duv_z.lo()),
+            duu: vector(duu_xy, duu_z.lo()),
+            duv: vector(duv_xy, dv_duv_z.hi()),
+            dvv: vector(dvv_xy, dvv_z.lo()),
+        })
     }
 
     /// [`Self::eval_derivatives`] by de Casteljau, for any degree.
@@ -239,63 +275,13 @@ impl BezierPatch {
         self.eval_second_derivatives_de_casteljau(u, v)
     }
 
-    /// The bicubic case of [`Self::eval_second_derivatives`], in the lanes of
-    /// [`Self::eval_derivatives_bicubic`] (and with its operations for S, Sᵤ, Sᵥ): x and y
-    /// together, then z, with a line's (value.z, slope.z) in one register.
+    /// The bicubic case of [`Self::eval_second_derivatives`]: [`Self::bicubic_sums`].
     #[inline]
     fn eval_second_derivatives_bicubic(&self, u: f64, v: f64) -> PatchDerivatives {
-        let Some(p) = self.points.first_chunk::<16>() else {
+        self.bicubic_sums::<true>(u, v).unwrap_or_else(|| {
             // Unreachable: a bicubic patch has 16 points.
-            return self.eval_second_derivatives_de_casteljau(u, v);
-        };
-        let (b, d) = cubic_basis(F64x2::new(u, v));
-        let d2 = cubic_second_derivative_basis(F64x2::new(u, v));
-        let (bu, du, d2u) = (
-            b.map(F64x2::splat_lo),
-            d.map(F64x2::splat_lo),
-            d2.map(F64x2::splat_lo),
-        );
-        let (bv, dv, d2v) = (
-            b.map(F64x2::splat_hi),
-            d.map(F64x2::splat_hi),
-            d2.map(F64x2::splat_hi),
-        );
-        let bdu: [F64x2; 4] = std::array::from_fn(|j| b[j].zip_lo(d[j]));
-        let zero = F64x2::splat(0.0);
-        let (lines, _) = p.as_chunks::<4>();
-        let (mut point_xy, mut du_xy, mut dv_xy) = (zero, zero, zero);
-        let (mut duu_xy, mut duv_xy, mut dvv_xy) = (zero, zero, zero);
-        for (i, line) in lines.iter().enumerate() {
-            let xy = |j: usize| F64x2::xy(line[j]);
-            let sum = |w: [F64x2; 4]| w[0] * xy(0) + w[1] * xy(1) + w[2] * xy(2) + w[3] * xy(3);
-            let (value, slope, curvature) = (sum(bu), sum(du), sum(d2u));
-            point_xy = point_xy + bv[i] * value;
-            dv_xy = dv_xy + dv[i] * value;
-            du_xy = du_xy + bv[i] * slope;
-            duu_xy = duu_xy + bv[i] * curvature;
-            duv_xy = duv_xy + dv[i] * slope;
-            dvv_xy = dvv_xy + d2v[i] * value;
-        }
-        // (S.z, Sᵤ.z) and (Sᵥ.z, Sᵤᵥ.z); Sᵤᵤ.z and Sᵥᵥ.z in low lanes.
-        let (mut point_du_z, mut dv_duv_z, mut duu_z, mut dvv_z) = (zero, zero, zero, zero);
-        for (i, line) in lines.iter().enumerate() {
-            let z = |j: usize| F64x2::splat(line[j].z);
-            let value_slope = bdu[0] * z(0) + bdu[1] * z(1) + bdu[2] * z(2) + bdu[3] * z(3);
-            let curvature = d2u[0] * z(0) + d2u[1] * z(1) + d2u[2] * z(2) + d2u[3] * z(3);
-            point_du_z = point_du_z + bv[i] * value_slope;
-            dv_duv_z = dv_duv_z + dv[i] * value_slope;
-            duu_z = duu_z.add_lo(bv[i].mul_lo(curvature));
-            dvv_z = dvv_z.add_lo(d2v[i].mul_lo(value_slope));
-        }
-        let vector = |xy: F64x2, z: f64| DVec3::new(xy.lo(), xy.hi(), z);
-        PatchDerivatives {
-            point: vector(point_xy, point_du_z.lo()),
-            du: vector(du_xy, point_du_z.hi()),
-            dv: vector(dv_xy, dv_duv_z.lo()),
-            duu: vector(duu_xy, duu_z.lo()),
-            duv: vector(duv_xy, dv_duv_z.hi()),
-            dvv: vector(dvv_xy, dvv_z.lo()),
-        }
+            self.eval_second_derivatives_de_casteljau(u, v)
+        })
     }
 
     /// [`Self::eval_second_derivatives`] by de Casteljau, for any degree.
