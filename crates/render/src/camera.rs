@@ -66,12 +66,33 @@ impl Camera {
 
     /// The camera ray through film position (x + offset.x, y + offset.y).
     pub fn ray(&self, x: u32, y: u32, offset: DVec2) -> Ray {
+        self.ray_from_terms(self.column_term(x, offset.x), self.row_term(y, offset.y))
+    }
+
+    /// r·sx of the film column x + ox: [`Camera::ray`]'s direction f + (r·sx + u·sy) split
+    /// into a term of the column and one of the row ([`Camera::row_term`]), so that a tile
+    /// of pixel centres computes each once. [`Camera::ray_from_terms`] finishes the ray with
+    /// the same operations in the same order: the ray is bit-identical to `ray`'s.
+    #[inline]
+    pub fn column_term(&self, x: u32, ox: f64) -> DVec3 {
         let (w, h) = (f64::from(self.width), f64::from(self.height));
         let aspect = w / h;
-        let sx = (2.0 * (f64::from(x) + offset.x) / w - 1.0) * self.tan_half_fov * aspect;
-        let sy = (1.0 - 2.0 * (f64::from(y) + offset.y) / h) * self.tan_half_fov;
-        let d = self.forward + (self.right * sx + self.up * sy);
-        Ray::new(self.eye, d.normalize())
+        let sx = (2.0 * (f64::from(x) + ox) / w - 1.0) * self.tan_half_fov * aspect;
+        self.right * sx
+    }
+
+    /// u·sy of the film row y + oy (see [`Camera::column_term`]).
+    #[inline]
+    pub fn row_term(&self, y: u32, oy: f64) -> DVec3 {
+        let h = f64::from(self.height);
+        let sy = (1.0 - 2.0 * (f64::from(y) + oy) / h) * self.tan_half_fov;
+        self.up * sy
+    }
+
+    /// The camera ray of a column's and a row's terms (see [`Camera::column_term`]).
+    #[inline]
+    pub fn ray_from_terms(&self, column: DVec3, row: DVec3) -> Ray {
+        Ray::new(self.eye, (self.forward + (column + row)).normalize())
     }
 
     /// Where on the film rays may meet `b`: the bounding rectangle of its projected
@@ -171,6 +192,27 @@ mod tests {
         let r = c.ray(32, 24, DVec2::ZERO);
         assert!((r.dir - c.forward()).length() < 1e-15);
         assert!((r.dir.length() - 1.0).abs() < 1e-15);
+    }
+
+    /// `ray` (through the column and row terms) is the module doc's formula evaluated in its
+    /// order, bit for bit, at pixel centres and at other offsets.
+    #[test]
+    fn ray_is_the_documented_formula_bit_for_bit() {
+        let c = camera();
+        let (w, h) = (64.0, 48.0);
+        for (x, y) in [(0, 0), (63, 47), (17, 30), (32, 24)] {
+            for offset in [DVec2::splat(0.5), DVec2::ZERO, DVec2::new(0.3, 0.9)] {
+                let sx = (2.0 * (f64::from(x) + offset.x) / w - 1.0) * c.tan_half_fov * (w / h);
+                let sy = (1.0 - 2.0 * (f64::from(y) + offset.y) / h) * c.tan_half_fov;
+                let d = (c.forward + (c.right * sx + c.up * sy)).normalize();
+                let r = c.ray(x, y, offset);
+                assert_eq!(
+                    r.dir.to_array().map(f64::to_bits),
+                    d.to_array().map(f64::to_bits)
+                );
+                assert_eq!(r.origin, c.eye);
+            }
+        }
     }
 
     #[test]

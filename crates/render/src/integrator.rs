@@ -31,6 +31,13 @@ pub enum IntegratorKind {
 }
 
 impl IntegratorKind {
+    /// Whether [`Context::sample`] gives every ray that meets nothing the same colour (for
+    /// the same work), drawing no random numbers and tracing no further rays: all but the
+    /// path tracer, whose escaping rays see the sky and the lights in their direction.
+    pub fn misses_are_uniform(self) -> bool {
+        self != IntegratorKind::Shaded
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             IntegratorKind::Shaded => "shaded",
@@ -114,7 +121,10 @@ impl Context<'_> {
     }
 
     /// The colour of one camera sample whose ray `ray` first hit `first` (traced by the
-    /// caller, so it can share the hit with the AOVs).
+    /// caller, so it can share the hit with the AOVs). Inlined into the render loop: the
+    /// debug views are a few instructions, less than the call (the path tracer and
+    /// ambient occlusion stay out of line).
+    #[inline]
     pub fn sample(
         &self,
         ray: &Ray,
@@ -127,21 +137,7 @@ impl Context<'_> {
             IntegratorKind::Shaded => self.path(ray, first.copied(), sampler, counters),
             IntegratorKind::Ao => match first {
                 None => Color::ONE,
-                Some(h) => {
-                    let n = facing(h.normal, ray.dir);
-                    let ns = facing(h.shading_normal, ray.dir);
-                    let w = to_world(cosine_hemisphere(sampler.next_2d()), ns);
-                    if w.dot(n) <= 0.0 {
-                        return Color::ZERO;
-                    }
-                    counters.rays.ambient_occlusion += 1;
-                    let probe = spawn_ray(h, w, self.ao_distance);
-                    if self.occluded(&probe, counters) {
-                        Color::ZERO
-                    } else {
-                        Color::ONE
-                    }
-                }
+                Some(h) => self.ambient_occlusion(ray, h, sampler, counters),
             },
             IntegratorKind::Depth => first.map_or(Color::ZERO, |h| {
                 let (near, far) = self.depth_range;
@@ -157,7 +153,32 @@ impl Context<'_> {
         }
     }
 
+    /// One ambient-occlusion probe from the hit `h` of `ray`: white if it escapes.
+    #[inline(never)]
+    fn ambient_occlusion(
+        &self,
+        ray: &Ray,
+        h: &SurfaceHit,
+        sampler: &mut Sampler,
+        counters: &mut RenderCounters,
+    ) -> Color {
+        let n = facing(h.normal, ray.dir);
+        let ns = facing(h.shading_normal, ray.dir);
+        let w = to_world(cosine_hemisphere(sampler.next_2d()), ns);
+        if w.dot(n) <= 0.0 {
+            return Color::ZERO;
+        }
+        counters.rays.ambient_occlusion += 1;
+        let probe = spawn_ray(h, w, self.ao_distance);
+        if self.occluded(&probe, counters) {
+            Color::ZERO
+        } else {
+            Color::ONE
+        }
+    }
+
     /// The path tracer.
+    #[inline(never)]
     fn path(
         &self,
         camera_ray: &Ray,
@@ -333,6 +354,58 @@ mod tests {
         assert_eq!(next_up(1.0), 1.0 + f64::EPSILON);
         assert_eq!(next_down(1.0), 1.0 - f64::EPSILON / 2.0);
         assert_eq!(next_up(-0.0), f64::from_bits(1));
+    }
+
+    /// Rays that meet nothing get one colour, draw no numbers and trace nothing for every
+    /// integrator that says so (the render loop fills culled tiles from one pixel), and the
+    /// path tracer's do depend on the direction (its sky has a gradient).
+    #[test]
+    fn misses_are_uniform_where_claimed() {
+        use crate::accel::AccelOptions;
+        let scene = Scene::embedded_default().unwrap();
+        let accel = Accel::build(&scene.objects, &AccelOptions::default(), 10.0);
+        let kinds = [
+            IntegratorKind::Shaded,
+            IntegratorKind::Ao,
+            IntegratorKind::Depth,
+            IntegratorKind::Normals,
+            IntegratorKind::Uv,
+            IntegratorKind::Id,
+            IntegratorKind::Cost,
+        ];
+        let eye = scene.camera.eye;
+        let rays = [
+            DVec3::Z,
+            DVec3::new(0.3, -0.2, -0.9),
+            DVec3::new(-0.7, 0.7, 0.1),
+        ]
+        .map(|d| Ray::new(eye, d.normalize()));
+        for kind in kinds {
+            let ctx = Context {
+                scene: &scene,
+                accel: &accel,
+                kind,
+                ao_distance: 1.0,
+                depth_range: (1.0, 20.0),
+            };
+            let colors: Vec<Color> = rays
+                .iter()
+                .enumerate()
+                .map(|(i, ray)| {
+                    let mut counters = RenderCounters::default();
+                    let mut sampler = Sampler::new(i as u32, 7, 3, 11);
+                    let c = ctx.sample(ray, None, &Work::default(), &mut sampler, &mut counters);
+                    if kind.misses_are_uniform() {
+                        assert_eq!(counters, RenderCounters::default(), "{kind:?}");
+                        let first = Sampler::new(i as u32, 7, 3, 11).next_1d();
+                        assert_eq!(sampler.next_1d(), first, "{kind:?} drew numbers");
+                    }
+                    c
+                })
+                .collect();
+            let uniform = colors.iter().all(|c| *c == colors[0]);
+            assert_eq!(uniform, kind.misses_are_uniform(), "{kind:?}: {colors:?}");
+        }
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! pixel's samples depend only on (pixel, sample, seed), and tiles are gathered in order, so
 //! the image is bit-identical for any number of threads.
 
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use patchtrace_patch::{Ray, Work};
 use rayon::prelude::*;
@@ -128,9 +128,9 @@ pub fn render_into(
         .iter()
         .map(|b| camera.footprint(b))
         .collect();
-    // Bands of TILE rows are contiguous in the film: each band's tiles render in parallel
-    // and the band copies them into its own rows, so no thread waits on a serial assembly
-    // of the image (which took 10–20 ms of a 100 ms render at 1024×768).
+    // Bands of TILE rows are contiguous in the film: each band's tiles render in parallel,
+    // each straight into its own column range of the band's rows, so no thread waits on a
+    // serial assembly of the image (which took 10–20 ms of a 100 ms render at 1024×768).
     let width = (wx1 - wx0) as usize;
     let band_len = width * TILE as usize;
     let band_counters: Vec<RenderCounters> = film
@@ -140,38 +140,25 @@ pub fn render_into(
         .enumerate()
         .map(|(band, (colors, aovs))| {
             let ty = wy0 + band as u32 * TILE;
-            let tiles: Vec<[u32; 4]> = (wx0..wx1)
-                .step_by(TILE as usize)
-                .map(|tx| [tx, (tx + TILE).min(wx1), ty, (ty + TILE).min(wy1)])
-                .collect();
-            let results: Vec<(Vec<(Color, Aov)>, RenderCounters)> = tiles
-                .par_iter()
-                .map(|tile| {
-                    // Separate code for one centred sample: when one function served both,
-                    // the jitter of the R₂ sequence was computed for every pixel and dropped
-                    // (27 of the tessellation method's 1 436 instructions per camera ray).
-                    let r = if options.spp > 1 {
-                        render_tile::<true>(&ctx, options, *tile, &footprints, exposure)
-                    } else {
-                        render_tile::<false>(&ctx, options, *tile, &footprints, exposure)
+            let tiles = tile_rows(colors, width).into_par_iter();
+            tiles
+                .zip(tile_rows(aovs, width))
+                .enumerate()
+                .map(|(column, (mut colors, mut aovs))| {
+                    let tx = wx0 + column as u32 * TILE;
+                    let tile = [tx, (tx + TILE).min(wx1), ty, (ty + TILE).min(wy1)];
+                    let mut pixels = TilePixels {
+                        colors: &mut colors,
+                        aovs: &mut aovs,
                     };
+                    let c = render_tile(&ctx, options, tile, &footprints, exposure, &mut pixels);
                     bar.inc(1);
-                    r
+                    c
                 })
-                .collect();
-            let mut counters = RenderCounters::default();
-            for (tile, (pixels, c)) in tiles.iter().zip(results) {
-                counters += c;
-                let mut k = 0;
-                for y in tile[2]..tile[3] {
-                    for x in tile[0]..tile[1] {
-                        let i = (y - ty) as usize * width + (x - wx0) as usize;
-                        (colors[i], aovs[i]) = pixels[k];
-                        k += 1;
-                    }
-                }
-            }
-            counters
+                .reduce(RenderCounters::default, |mut a, b| {
+                    a += b;
+                    a
+                })
         })
         .collect();
     bar.finish_and_clear();
@@ -185,23 +172,58 @@ pub fn render_into(
     counters
 }
 
-/// Renders one tile; `JITTERED`: spp > 1 samples placed by the R₂ sequence, otherwise one
+/// The part of a band of `width`-pixel rows that each of its tiles fills: element i holds
+/// the TILE-wide column range i of every row, so the band's tiles can write in parallel.
+fn tile_rows<T>(band: &mut [T], width: usize) -> Vec<Vec<&mut [T]>> {
+    let mut tiles: Vec<Vec<&mut [T]>> = (0..width.div_ceil(TILE as usize))
+        .map(|_| Vec::with_capacity(TILE as usize))
+        .collect();
+    for row in band.chunks_mut(width) {
+        for (tile, part) in tiles.iter_mut().zip(row.chunks_mut(TILE as usize)) {
+            tile.push(part);
+        }
+    }
+    tiles
+}
+
+/// A tile's pixels in the film: row r of the tile is `colors[r]`, `aovs[r]`.
+struct TilePixels<'a, 'b> {
+    colors: &'a mut [&'b mut [Color]],
+    aovs: &'a mut [&'b mut [Aov]],
+}
+
+impl TilePixels<'_, '_> {
+    /// Sets every pixel to `pixel(column, row)`, in tile coordinates.
+    #[inline]
+    fn fill_with(&mut self, mut pixel: impl FnMut(usize, usize) -> (Color, Aov)) {
+        for (row, (colors, aovs)) in self.colors.iter_mut().zip(self.aovs.iter_mut()).enumerate() {
+            for (column, (c, a)) in colors.iter_mut().zip(aovs.iter_mut()).enumerate() {
+                (*c, *a) = pixel(column, row);
+            }
+        }
+    }
+}
+
+/// Renders one tile into `pixels`: spp > 1 samples placed by the R₂ sequence, or one
 /// sample through each pixel centre.
 ///
 /// Camera rays of a tile outside the film footprints of all the BVH's top boxes
 /// ([`Accel::top_boxes`], [`Camera::footprint`], computed once per render) miss all
 /// geometry: they are resolved without a BVH query, with the same (empty) hit and work the
 /// query would have given. A simple form of frustum culling for coherent camera rays
-/// (Reshetov, Soupikov, Hurley, "Multi-level ray tracing algorithm", SIGGRAPH 2005).
+/// (Reshetov, Soupikov, Hurley, "Multi-level ray tracing algorithm", SIGGRAPH 2005). When
+/// the integrator gives all misses one colour, such a tile's pixels are all its first
+/// pixel's.
 ///
 /// [`Camera::footprint`]: crate::camera::Camera::footprint
-fn render_tile<const JITTERED: bool>(
+fn render_tile(
     ctx: &Context,
     options: &RenderOptions,
     [x0, x1, y0, y1]: [u32; 4],
     footprints: &[Footprint],
     exposure: f64,
-) -> (Vec<(Color, Aov)>, RenderCounters) {
+    pixels: &mut TilePixels,
+) -> RenderCounters {
     let camera = &ctx.scene.camera;
     let rect = [x0, x1, y0, y1].map(f64::from);
     let may_hit = footprints.iter().any(|f| f.may_meet(rect));
@@ -212,66 +234,95 @@ fn render_tile<const JITTERED: bool>(
             None
         }
     };
-    let spp = if JITTERED { options.spp } else { 1 };
+    let jittered = options.spp > 1;
+    let camera_rays = if jittered {
+        options.spp + u32::from(options.aovs)
+    } else {
+        1
+    };
     let mut counters = RenderCounters::default();
-    let mut pixels = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
-    for y in y0..y1 {
-        for x in x0..x1 {
-            // A per-pixel toroidal shift of the R₂ sequence: low discrepancy within the
-            // pixel, no correlation between pixels. Sample index u32::MAX is reserved for it.
-            let shift = if JITTERED {
-                Sampler::new(x, y, u32::MAX, options.seed).next_2d()
-            } else {
-                DVec2::ZERO
-            };
-            let mut sum = Color::ZERO;
-            let mut pixel_work = Work::default();
-            let mut aov = Aov::default();
-            for s in 0..spp {
-                let offset = if JITTERED {
-                    r2_point(s, shift)
-                } else {
-                    DVec2::splat(0.5)
-                };
-                let mut sampler = Sampler::new(x, y, s, options.seed);
-                let ray = camera.ray(x, y, offset);
-                let mut work = Work::default();
-                let hit = intersect(&ray, &mut work);
-                pixel_work += work;
-                if !JITTERED {
-                    // The one sample is the centre ray of the AOVs.
-                    aov.record(hit.as_ref());
-                }
-                let c = ctx.sample(&ray, hit.as_ref(), &work, &mut sampler, &mut counters);
-                // A NaN or ∞ sample (never expected) must not poison the pixel.
-                if c.is_finite() {
-                    sum += c;
-                }
-            }
-            let mut camera_rays = spp;
-            if JITTERED && options.aovs {
-                let ray = camera.ray(x, y, DVec2::splat(0.5));
-                let hit = intersect(&ray, &mut pixel_work);
-                camera_rays += 1;
-                aov.record(hit.as_ref());
-            }
-            counters.rays.camera += u64::from(camera_rays);
-            if !may_hit {
-                counters.rays.camera_culled += u64::from(camera_rays);
-            }
-            counters.work += pixel_work;
-            aov.cost = pixel_work.total() as f32 / camera_rays as f32;
-            // Exposure is a property of the shaded image, not of the debug views.
-            let scale = if ctx.kind == IntegratorKind::Shaded {
-                exposure
-            } else {
-                1.0
-            };
-            let mean = if JITTERED { sum / f64::from(spp) } else { sum };
-            pixels.push((mean * scale, aov));
-        }
+    counters.rays.camera = u64::from(camera_rays) * u64::from((x1 - x0) * (y1 - y0));
+    if !may_hit {
+        counters.rays.camera_culled = counters.rays.camera;
     }
-    (pixels, counters)
+    // Exposure is a property of the shaded image, not of the debug views.
+    let scale = if ctx.kind == IntegratorKind::Shaded {
+        exposure
+    } else {
+        1.0
+    };
+    let seed = options.seed;
+
+    // One sample through the centre of pixel (x, y), whose ray is `ray`.
+    let centre_pixel = |x: u32, y: u32, ray: &Ray, counters: &mut RenderCounters| {
+        let mut work = Work::default();
+        let hit = intersect(ray, &mut work);
+        let mut aov = Aov::default();
+        aov.record(hit.as_ref());
+        aov.cost = work.total() as f32;
+        let mut sampler = Sampler::new(x, y, 0, seed);
+        let c = ctx.sample(ray, hit.as_ref(), &work, &mut sampler, counters);
+        counters.work += work;
+        // A NaN or ∞ sample (never expected) must not poison the pixel.
+        let mut sum = Color::ZERO;
+        if c.is_finite() {
+            sum += c;
+        }
+        (sum * scale, aov)
+    };
+    let jittered_pixel = |x: u32, y: u32, counters: &mut RenderCounters| {
+        // A per-pixel toroidal shift of the R₂ sequence: low discrepancy within the pixel,
+        // no correlation between pixels. Sample index u32::MAX is reserved for it.
+        let shift = Sampler::new(x, y, u32::MAX, seed).next_2d();
+        let mut sum = Color::ZERO;
+        let mut pixel_work = Work::default();
+        for s in 0..options.spp {
+            let mut sampler = Sampler::new(x, y, s, seed);
+            let ray = camera.ray(x, y, r2_point(s, shift));
+            let mut work = Work::default();
+            let hit = intersect(&ray, &mut work);
+            pixel_work += work;
+            let c = ctx.sample(&ray, hit.as_ref(), &work, &mut sampler, counters);
+            if c.is_finite() {
+                sum += c;
+            }
+        }
+        let mut aov = Aov::default();
+        if options.aovs {
+            let ray = camera.ray(x, y, DVec2::splat(0.5));
+            let hit = intersect(&ray, &mut pixel_work);
+            aov.record(hit.as_ref());
+        }
+        counters.work += pixel_work;
+        aov.cost = pixel_work.total() as f32 / camera_rays as f32;
+        (sum / f64::from(options.spp) * scale, aov)
+    };
+
+    if !may_hit && ctx.kind.misses_are_uniform() {
+        // Every pixel would compute what the first one does.
+        let first = if jittered {
+            jittered_pixel(x0, y0, &mut counters)
+        } else {
+            let ray = camera.ray(x0, y0, DVec2::splat(0.5));
+            centre_pixel(x0, y0, &ray, &mut counters)
+        };
+        pixels.fill_with(|_, _| first);
+    } else if jittered {
+        pixels.fill_with(|column, row| {
+            jittered_pixel(x0 + column as u32, y0 + row as u32, &mut counters)
+        });
+    } else {
+        // The centre rays' direction terms, once per column and row of the tile.
+        let columns: [DVec3; TILE as usize] =
+            std::array::from_fn(|i| camera.column_term(x0 + i as u32, 0.5));
+        let rows: [DVec3; TILE as usize] =
+            std::array::from_fn(|i| camera.row_term(y0 + i as u32, 0.5));
+        pixels.fill_with(|column, row| {
+            let ray = camera.ray_from_terms(columns[column], rows[row]);
+            centre_pixel(x0 + column as u32, y0 + row as u32, &ray, &mut counters)
+        });
+    }
+    counters
 }
 
 /// Replaces the colours by a heat map of the cost AOV on a log scale, normalised by the
