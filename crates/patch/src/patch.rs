@@ -154,23 +154,79 @@ impl BezierPatch {
 
     /// S(u, v) with ∂S/∂u and ∂S/∂v.
     ///
-    /// Bicubic patches (the tea set, and the renderer's common case) are summed in the
-    /// explicit cubic Bernstein basis, several times faster than de Casteljau, which handles
-    /// every other degree. Both stay within the bounds of `first_derivative_error` and of
-    /// `newton::NewtonTolerance::eval_error`: a basis value Bⱼ³ or dBⱼ³/du carries ≤ 5
-    /// roundings, a product of two ≤ 11, and the 16-term sum adds 15, against the 3(m + n) + 2
-    /// = 20 levels of de Casteljau, on the same Σ|dBⱼ³| ≤ 2m scale.
-    #[inline]
+    /// Patches of degree ≤ 3 in both directions (the tea set, the renderer's bilinear
+    /// ground) are summed in the explicit Bernstein basis ([`Self::low_degree_sums`]; bicubic
+    /// ones in SIMD lanes, [`Self::bicubic_sums`]), several times faster than de Casteljau,
+    /// which handles every other degree. Both stay within the bounds of
+    /// `first_derivative_error` and of `newton::NewtonTolerance::eval_error`: a basis value
+    /// Bⱼⁿ or dBⱼⁿ/du (n ≤ 3) carries ≤ 5 roundings, a product of two ≤ 11, and the
+    /// (m + 1)(n + 1)-term sum adds (m + 1)(n + 1) − 1, against the 3(m + n) + 2 levels of
+    /// de Casteljau, on the same Σ|dBⱼⁿ| ≤ 2n scale.
+    #[inline(always)]
     pub fn eval_derivatives(&self, u: f64, v: f64) -> PatchPoint {
         if self.degree_u == 3 && self.degree_v == 3 {
             return self.eval_derivatives_bicubic(u, v);
         }
+        if self.degree_u <= 3 && self.degree_v <= 3 {
+            return self.eval_derivatives_low_degree(u, v);
+        }
         self.eval_derivatives_de_casteljau(u, v)
+    }
+
+    /// [`Self::eval_derivatives`] of degrees ≤ 3 other than bicubic: [`Self::low_degree_sums`]
+    /// without the second derivatives. Not inlined, so that the bicubic case, which Newton
+    /// inlines, stays as small as before.
+    #[inline(never)]
+    fn eval_derivatives_low_degree(&self, u: f64, v: f64) -> PatchPoint {
+        let d = self.low_degree_sums::<false>(u, v);
+        PatchPoint {
+            point: d.point,
+            du: d.du,
+            dv: d.dv,
+        }
+    }
+
+    /// S, Sᵤ, Sᵥ and, with `SECOND`, Sᵤᵤ, Sᵤᵥ, Sᵥᵥ of a patch of degree ≤ 3 in u and in v
+    /// (higher degrees are not summed: the result is then meaningless), as
+    /// S = Σᵢ Bᵢⁿ(v) Σⱼ Bⱼᵐ(u) P[i][j] with every line's sum taken left to right. For a bicubic
+    /// patch these are the operations of [`Self::bicubic_sums`], which gives the same
+    /// results bit for bit.
+    fn low_degree_sums<const SECOND: bool>(&self, u: f64, v: f64) -> PatchDerivatives {
+        let (m, n) = (self.degree_u, self.degree_v);
+        let (bu, du, d2u) = low_degree_basis(m, u);
+        let (bv, dv, d2v) = low_degree_basis(n, v);
+        let mut d = PatchDerivatives {
+            point: DVec3::ZERO,
+            du: DVec3::ZERO,
+            dv: DVec3::ZERO,
+            duu: DVec3::ZERO,
+            duv: DVec3::ZERO,
+            dvv: DVec3::ZERO,
+        };
+        for (i, line) in self.points.chunks_exact(m + 1).take(n + 1).enumerate() {
+            let sum = |w: [f64; 4]| {
+                let mut total = w[0] * line[0];
+                for j in 1..=m.min(3) {
+                    total += w[j] * line[j];
+                }
+                total
+            };
+            let (value, slope) = (sum(bu), sum(du));
+            d.point += bv[i] * value;
+            d.dv += dv[i] * value;
+            d.du += bv[i] * slope;
+            if SECOND {
+                d.duu += bv[i] * sum(d2u);
+                d.duv += dv[i] * slope;
+                d.dvv += d2v[i] * value;
+            }
+        }
+        d
     }
 
     /// The bicubic case of [`Self::eval_derivatives`]: [`Self::bicubic_sums`] without the
     /// second derivatives.
-    #[inline]
+    #[inline(never)]
     fn eval_derivatives_bicubic(&self, u: f64, v: f64) -> PatchPoint {
         let Some(d) = self.bicubic_sums::<false>(u, v) else {
             // Unreachable: a bicubic patch has 16 points.
@@ -271,6 +327,9 @@ impl BezierPatch {
     pub fn eval_second_derivatives(&self, u: f64, v: f64) -> PatchDerivatives {
         if self.degree_u == 3 && self.degree_v == 3 {
             return self.eval_second_derivatives_bicubic(u, v);
+        }
+        if self.degree_u <= 3 && self.degree_v <= 3 {
+            return self.low_degree_sums::<true>(u, v);
         }
         self.eval_second_derivatives_de_casteljau(u, v)
     }
@@ -697,6 +756,28 @@ where
     )
 }
 
+/// The Bernstein polynomials Bⱼⁿ(t) of degree n ≤ 3 with their first and second
+/// derivatives, in entries 0..=n (the rest zero); for n = 3 those of [`cubic_basis`] and
+/// [`cubic_second_derivative_basis`]. Degrees above 3 get the cubic ones (callers sum only
+/// degrees ≤ 3).
+#[inline]
+fn low_degree_basis(n: usize, t: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
+    let s = 1.0 - t;
+    match n {
+        0 => ([1.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 4]),
+        1 => ([s, t, 0.0, 0.0], [-1.0, 1.0, 0.0, 0.0], [0.0; 4]),
+        2 => (
+            [s * s, 2.0 * s * t, t * t, 0.0],
+            [-2.0 * s, 2.0 * (s - t), 2.0 * t, 0.0],
+            [2.0, -4.0, 2.0, 0.0],
+        ),
+        _ => {
+            let (b, d) = cubic_basis(t);
+            (b, d, cubic_second_derivative_basis(t))
+        }
+    }
+}
+
 /// The second derivatives of the cubic Bernstein polynomials,
 /// d²Bᵢ³/dt² = 6(Bᵢ₋₂¹ − 2Bᵢ₋₁¹ + Bᵢ¹) = (6s, 6(t − 2s), 6(s − 2t), 6t) with s = 1 − t.
 #[inline(always)]
@@ -829,35 +910,51 @@ mod tests {
         }
     }
 
-    /// The bicubic sums of [`BezierPatch::eval_second_derivatives`] (and, for S, Sᵤ, Sᵥ, of
-    /// [`BezierPatch::eval_derivatives`]) in scalars, one coordinate at a time: the reference
-    /// that the lane arithmetic must reproduce bit for bit.
-    fn bicubic_by_scalar_sums(p: &BezierPatch, u: f64, v: f64) -> PatchDerivatives {
-        let ((bu, du), d2u) = (cubic_basis(u), cubic_second_derivative_basis(u));
-        let ((bv, dv), d2v) = (cubic_basis(v), cubic_second_derivative_basis(v));
-        let mut d = PatchDerivatives {
-            point: DVec3::ZERO,
-            du: DVec3::ZERO,
-            dv: DVec3::ZERO,
-            duu: DVec3::ZERO,
-            duv: DVec3::ZERO,
-            dvv: DVec3::ZERO,
-        };
-        for (i, line) in p.points().chunks_exact(4).enumerate() {
-            let sum =
-                |w: [f64; 4]| w[0] * line[0] + w[1] * line[1] + w[2] * line[2] + w[3] * line[3];
-            let (value, slope, curvature) = (sum(bu), sum(du), sum(d2u));
-            d.point += bv[i] * value;
-            d.dv += dv[i] * value;
-            d.du += bv[i] * slope;
-            d.duu += bv[i] * curvature;
-            d.duv += dv[i] * slope;
-            d.dvv += d2v[i] * value;
+    /// Every degree pair up to (3, 3), degree 0 included: the Bernstein sums agree with de
+    /// Casteljau within both evaluations' rounding bounds, γₖ·Σ|basis|·max‖P‖ each with
+    /// k = 3(m + n) + 1 + (m + 1)(n + 1) (see `eval_derivatives`) and Σ|basis| ≤ 1, 2m, 2n,
+    /// 4m(m − 1), 4mn, 4n(n − 1) for S and its derivatives, on [−0.5, 1.5]² (Newton's
+    /// region), where Σ|Bⱼⁿ| ≤ 2ⁿ at most: a factor 8 more.
+    #[test]
+    fn low_degree_sums_match_de_casteljau() {
+        let mut rng = crate::test_util::Rng::new(23);
+        for m in 0..=3usize {
+            for n in 0..=3usize {
+                let points = (0..(m + 1) * (n + 1))
+                    .map(|_| 4.0 * rng.unit_vector())
+                    .collect();
+                let p = BezierPatch::new(m, n, points);
+                let (mf, nf) = (m as f64, n as f64);
+                let k = (3 * (m + n) + 1 + (m + 1) * (n + 1)) as u32;
+                let bound = |scale: f64| {
+                    2.0 * 8.0 * gamma(k) * scale.max(1.0) * p.max_point_norm() * 3f64.sqrt()
+                };
+                for _ in 0..50 {
+                    let (u, v) = (2.0 * rng.next_f64() - 0.5, 2.0 * rng.next_f64() - 0.5);
+                    let a = p.eval_second_derivatives(u, v);
+                    let b = p.eval_second_derivatives_de_casteljau(u, v);
+                    let first = p.eval_derivatives(u, v);
+                    assert_eq!((first.point, first.du, first.dv), (a.point, a.du, a.dv));
+                    for (x, y, scale) in [
+                        (a.point, b.point, 1.0),
+                        (a.du, b.du, 2.0 * mf),
+                        (a.dv, b.dv, 2.0 * nf),
+                        (a.duu, b.duu, 4.0 * mf * (mf - 1.0)),
+                        (a.duv, b.duv, 4.0 * mf * nf),
+                        (a.dvv, b.dvv, 4.0 * nf * (nf - 1.0)),
+                    ] {
+                        assert!(
+                            (x - y).length() <= bound(scale),
+                            "({m}, {n}) at ({u}, {v}): {x} vs {y}"
+                        );
+                    }
+                }
+            }
         }
-        d
     }
 
-    /// Bit-identical to the scalar sums on the teapot, over Newton's whole region
+    /// The lanes of [`BezierPatch::bicubic_sums`] are bit-identical to the scalar sums of
+    /// [`BezierPatch::low_degree_sums`] on the teapot, over Newton's whole region
     /// [−0.5, 1.5]² (negative basis values there), at the corners, at −0 (whose sign the
     /// additions to the zero accumulators keep), and for a patch with zero coordinates.
     #[test]
@@ -882,7 +979,7 @@ mod tests {
         params.extend((0..40).map(|_| (2.0 * rng.next_f64() - 0.5, 2.0 * rng.next_f64() - 0.5)));
         for p in &patches {
             for &(u, v) in &params {
-                let r = bicubic_by_scalar_sums(p, u, v);
+                let r = p.low_degree_sums::<true>(u, v);
                 let (d, d2) = (p.eval_derivatives(u, v), p.eval_second_derivatives(u, v));
                 assert_eq!(
                     bits(&[d.point, d.du, d.dv]),
