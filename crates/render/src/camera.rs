@@ -66,13 +66,15 @@ impl Camera {
 
     /// The camera ray through film position (x + offset.x, y + offset.y).
     pub fn ray(&self, x: u32, y: u32, offset: DVec2) -> Ray {
-        self.ray_from_terms(self.column_term(x, offset.x), self.row_term(y, offset.y))
+        let d =
+            self.direction_from_terms(self.column_term(x, offset.x), self.row_term(y, offset.y));
+        Ray::new(self.eye, d)
     }
 
     /// r·sx of the film column x + ox: [`Camera::ray`]'s direction f + (r·sx + u·sy) split
     /// into a term of the column and one of the row ([`Camera::row_term`]), so that a tile
-    /// of pixel centres computes each once. [`Camera::ray_from_terms`] finishes the ray with
-    /// the same operations in the same order: the ray is bit-identical to `ray`'s.
+    /// of pixel centres computes each once. [`Camera::direction_from_terms`] finishes the
+    /// direction with the same operations in the same order: it is bit-identical to `ray`'s.
     #[inline]
     pub fn column_term(&self, x: u32, ox: f64) -> DVec3 {
         let (w, h) = (f64::from(self.width), f64::from(self.height));
@@ -89,10 +91,11 @@ impl Camera {
         self.up * sy
     }
 
-    /// The camera ray of a column's and a row's terms (see [`Camera::column_term`]).
+    /// The unit direction of the camera ray of a column's and a row's terms (see
+    /// [`Camera::column_term`]); the ray starts at `eye`.
     #[inline]
-    pub fn ray_from_terms(&self, column: DVec3, row: DVec3) -> Ray {
-        Ray::new(self.eye, (self.forward + (column + row)).normalize())
+    pub fn direction_from_terms(&self, column: DVec3, row: DVec3) -> DVec3 {
+        (self.forward + (column + row)).normalize()
     }
 
     /// Where on the film rays may meet `b`: the bounding rectangle of its projected

@@ -124,7 +124,7 @@ impl Context<'_> {
     /// caller, so it can share the hit with the AOVs). Inlined into the render loop: the
     /// debug views are a few instructions, less than the call (the path tracer and
     /// ambient occlusion stay out of line).
-    #[inline]
+    #[inline(always)]
     pub fn sample(
         &self,
         ray: &Ray,

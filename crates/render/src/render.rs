@@ -7,7 +7,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use patchtrace_patch::{Ray, Work};
 use rayon::prelude::*;
 
-use crate::accel::Accel;
+use crate::accel::{Accel, SurfaceHit};
 use crate::camera::Footprint;
 use crate::film::{Aov, Film};
 use crate::integrator::{Context, IntegratorKind, heat_color};
@@ -140,17 +140,16 @@ pub fn render_into(
         .enumerate()
         .map(|(band, (colors, aovs))| {
             let ty = wy0 + band as u32 * TILE;
-            let tiles = tile_rows(colors, width).into_par_iter();
-            tiles
-                .zip(tile_rows(aovs, width))
+            let rows = colors.len() / width;
+            let (mut colors, mut aovs) = (tile_parts(colors, width), tile_parts(aovs, width));
+            colors
+                .par_chunks_mut(rows)
+                .zip(aovs.par_chunks_mut(rows))
                 .enumerate()
-                .map(|(column, (mut colors, mut aovs))| {
+                .map(|(column, (colors, aovs))| {
                     let tx = wx0 + column as u32 * TILE;
                     let tile = [tx, (tx + TILE).min(wx1), ty, (ty + TILE).min(wy1)];
-                    let mut pixels = TilePixels {
-                        colors: &mut colors,
-                        aovs: &mut aovs,
-                    };
+                    let mut pixels = TilePixels { colors, aovs };
                     let c = render_tile(&ctx, options, tile, &footprints, exposure, &mut pixels);
                     bar.inc(1);
                     c
@@ -172,18 +171,20 @@ pub fn render_into(
     counters
 }
 
-/// The part of a band of `width`-pixel rows that each of its tiles fills: element i holds
-/// the TILE-wide column range i of every row, so the band's tiles can write in parallel.
-fn tile_rows<T>(band: &mut [T], width: usize) -> Vec<Vec<&mut [T]>> {
-    let mut tiles: Vec<Vec<&mut [T]>> = (0..width.div_ceil(TILE as usize))
-        .map(|_| Vec::with_capacity(TILE as usize))
+/// A band of `width`-pixel rows cut into its tiles' TILE-wide parts of rows, tile by tile:
+/// with n rows, tile i's rows are elements n·i … n·i + n − 1. The band's tiles can write
+/// their parts in parallel.
+fn tile_parts<T>(band: &mut [T], width: usize) -> Vec<&mut [T]> {
+    let mut rows: Vec<_> = band
+        .chunks_mut(width)
+        .map(|row| row.chunks_mut(TILE as usize))
         .collect();
-    for row in band.chunks_mut(width) {
-        for (tile, part) in tiles.iter_mut().zip(row.chunks_mut(TILE as usize)) {
-            tile.push(part);
-        }
+    let tiles = width.div_ceil(TILE as usize);
+    let mut parts = Vec::with_capacity(tiles * rows.len());
+    for _ in 0..tiles {
+        parts.extend(rows.iter_mut().filter_map(Iterator::next));
     }
-    tiles
+    parts
 }
 
 /// A tile's pixels in the film: row r of the tile is `colors[r]`, `aovs[r]`.
@@ -193,11 +194,13 @@ struct TilePixels<'a, 'b> {
 }
 
 impl TilePixels<'_, '_> {
-    /// Sets every pixel to `pixel(column, row)`, in tile coordinates.
+    /// Sets every pixel to `pixel(column, row)`, in tile coordinates (both < TILE, which
+    /// the zips with `0..TILE` tell the compiler: no bounds checks on per-column arrays).
     #[inline]
     fn fill_with(&mut self, mut pixel: impl FnMut(usize, usize) -> (Color, Aov)) {
-        for (row, (colors, aovs)) in self.colors.iter_mut().zip(self.aovs.iter_mut()).enumerate() {
-            for (column, (c, a)) in colors.iter_mut().zip(aovs.iter_mut()).enumerate() {
+        let rows = self.colors.iter_mut().zip(self.aovs.iter_mut());
+        for ((colors, aovs), row) in rows.zip(0..TILE as usize) {
+            for ((c, a), column) in colors.iter_mut().zip(aovs.iter_mut()).zip(0..TILE as usize) {
                 (*c, *a) = pixel(column, row);
             }
         }
@@ -224,18 +227,9 @@ fn render_tile(
     exposure: f64,
     pixels: &mut TilePixels,
 ) -> RenderCounters {
-    let camera = &ctx.scene.camera;
     let rect = [x0, x1, y0, y1].map(f64::from);
     let may_hit = footprints.iter().any(|f| f.may_meet(rect));
-    let intersect = |ray: &Ray, work: &mut Work| {
-        if may_hit {
-            ctx.accel.intersect(ray, work)
-        } else {
-            None
-        }
-    };
-    let jittered = options.spp > 1;
-    let camera_rays = if jittered {
+    let camera_rays = if options.spp > 1 {
         options.spp + u32::from(options.aovs)
     } else {
         1
@@ -245,84 +239,163 @@ fn render_tile(
     if !may_hit {
         counters.rays.camera_culled = counters.rays.camera;
     }
-    // Exposure is a property of the shaded image, not of the debug views.
-    let scale = if ctx.kind == IntegratorKind::Shaded {
-        exposure
-    } else {
-        1.0
+    let tile = TileJob {
+        ctx,
+        options,
+        origin: [x0, y0],
+        // Exposure is a property of the shaded image, not of the debug views.
+        scale: if ctx.kind == IntegratorKind::Shaded {
+            exposure
+        } else {
+            1.0
+        },
+        camera_rays,
     };
-    let seed = options.seed;
+    if may_hit {
+        tile.render(pixels, &mut counters, |ray, work| {
+            ctx.accel.intersect(ray, work)
+        });
+    } else if ctx.kind.misses_are_uniform() {
+        // Every pixel would compute what the first one does.
+        let first = tile.render_one(&mut counters, |_, _| None);
+        pixels.fill_with(|_, _| first);
+    } else {
+        tile.render(pixels, &mut counters, |_, _| None);
+    }
+    counters
+}
 
-    // One sample through the centre of pixel (x, y), whose ray is `ray`.
-    let centre_pixel = |x: u32, y: u32, ray: &Ray, counters: &mut RenderCounters| {
+/// What every pixel of a tile shares.
+struct TileJob<'a> {
+    ctx: &'a Context<'a>,
+    options: &'a RenderOptions,
+    /// The tile's top-left pixel.
+    origin: [u32; 2],
+    /// Of the pixels' mean colour.
+    scale: f64,
+    /// Per pixel.
+    camera_rays: u32,
+}
+
+/// Intersection of camera rays: the accelerator's, or none for a culled tile (a separate
+/// copy of the loop, without the test per ray).
+trait Intersect: Fn(&Ray, &mut Work) -> Option<SurfaceHit> {}
+impl<F: Fn(&Ray, &mut Work) -> Option<SurfaceHit>> Intersect for F {}
+
+impl TileJob<'_> {
+    /// Renders every pixel of the tile.
+    #[inline]
+    fn render(
+        &self,
+        pixels: &mut TilePixels,
+        counters: &mut RenderCounters,
+        intersect: impl Intersect,
+    ) {
+        let [x0, y0] = self.origin;
+        if self.options.spp > 1 {
+            pixels.fill_with(|column, row| {
+                self.jittered_pixel(x0 + column as u32, y0 + row as u32, counters, &intersect)
+            });
+            return;
+        }
+        let camera = &self.ctx.scene.camera;
+        // The centre rays' direction terms, once per column and row of the tile.
+        let columns: [DVec3; TILE as usize] =
+            std::array::from_fn(|i| camera.column_term(x0 + i as u32, 0.5));
+        let rows: [DVec3; TILE as usize] =
+            std::array::from_fn(|i| camera.row_term(y0 + i as u32, 0.5));
+        // The rays share origin and interval: only their direction is written per pixel.
+        let mut ray = Ray::new(camera.eye, camera.forward());
+        pixels.fill_with(|column, row| {
+            ray.dir = camera.direction_from_terms(columns[column], rows[row]);
+            self.centre_pixel(
+                x0 + column as u32,
+                y0 + row as u32,
+                &ray,
+                counters,
+                &intersect,
+            )
+        });
+    }
+
+    /// The tile's top-left pixel.
+    fn render_one(&self, counters: &mut RenderCounters, intersect: impl Intersect) -> (Color, Aov) {
+        let [x, y] = self.origin;
+        if self.options.spp > 1 {
+            self.jittered_pixel(x, y, counters, &intersect)
+        } else {
+            let ray = self.ctx.scene.camera.ray(x, y, DVec2::splat(0.5));
+            self.centre_pixel(x, y, &ray, counters, &intersect)
+        }
+    }
+
+    /// One sample through the centre of pixel (x, y), whose ray is `ray`.
+    #[inline]
+    fn centre_pixel(
+        &self,
+        x: u32,
+        y: u32,
+        ray: &Ray,
+        counters: &mut RenderCounters,
+        intersect: &impl Intersect,
+    ) -> (Color, Aov) {
         let mut work = Work::default();
         let hit = intersect(ray, &mut work);
         let mut aov = Aov::default();
         aov.record(hit.as_ref());
         aov.cost = work.total() as f32;
-        let mut sampler = Sampler::new(x, y, 0, seed);
-        let c = ctx.sample(ray, hit.as_ref(), &work, &mut sampler, counters);
+        let mut sampler = Sampler::new(x, y, 0, self.options.seed);
+        let c = self
+            .ctx
+            .sample(ray, hit.as_ref(), &work, &mut sampler, counters);
         counters.work += work;
         // A NaN or ∞ sample (never expected) must not poison the pixel.
         let mut sum = Color::ZERO;
         if c.is_finite() {
             sum += c;
         }
-        (sum * scale, aov)
-    };
-    let jittered_pixel = |x: u32, y: u32, counters: &mut RenderCounters| {
+        (sum * self.scale, aov)
+    }
+
+    /// spp samples of pixel (x, y) placed by the R₂ sequence, and its centre ray if the
+    /// options ask for AOVs.
+    #[inline]
+    fn jittered_pixel(
+        &self,
+        x: u32,
+        y: u32,
+        counters: &mut RenderCounters,
+        intersect: &impl Intersect,
+    ) -> (Color, Aov) {
+        let (camera, seed, spp) = (&self.ctx.scene.camera, self.options.seed, self.options.spp);
         // A per-pixel toroidal shift of the R₂ sequence: low discrepancy within the pixel,
         // no correlation between pixels. Sample index u32::MAX is reserved for it.
         let shift = Sampler::new(x, y, u32::MAX, seed).next_2d();
         let mut sum = Color::ZERO;
         let mut pixel_work = Work::default();
-        for s in 0..options.spp {
+        for s in 0..spp {
             let mut sampler = Sampler::new(x, y, s, seed);
             let ray = camera.ray(x, y, r2_point(s, shift));
             let mut work = Work::default();
             let hit = intersect(&ray, &mut work);
             pixel_work += work;
-            let c = ctx.sample(&ray, hit.as_ref(), &work, &mut sampler, counters);
+            let c = self
+                .ctx
+                .sample(&ray, hit.as_ref(), &work, &mut sampler, counters);
             if c.is_finite() {
                 sum += c;
             }
         }
         let mut aov = Aov::default();
-        if options.aovs {
+        if self.options.aovs {
             let ray = camera.ray(x, y, DVec2::splat(0.5));
             let hit = intersect(&ray, &mut pixel_work);
             aov.record(hit.as_ref());
         }
         counters.work += pixel_work;
-        aov.cost = pixel_work.total() as f32 / camera_rays as f32;
-        (sum / f64::from(options.spp) * scale, aov)
-    };
-
-    if !may_hit && ctx.kind.misses_are_uniform() {
-        // Every pixel would compute what the first one does.
-        let first = if jittered {
-            jittered_pixel(x0, y0, &mut counters)
-        } else {
-            let ray = camera.ray(x0, y0, DVec2::splat(0.5));
-            centre_pixel(x0, y0, &ray, &mut counters)
-        };
-        pixels.fill_with(|_, _| first);
-    } else if jittered {
-        pixels.fill_with(|column, row| {
-            jittered_pixel(x0 + column as u32, y0 + row as u32, &mut counters)
-        });
-    } else {
-        // The centre rays' direction terms, once per column and row of the tile.
-        let columns: [DVec3; TILE as usize] =
-            std::array::from_fn(|i| camera.column_term(x0 + i as u32, 0.5));
-        let rows: [DVec3; TILE as usize] =
-            std::array::from_fn(|i| camera.row_term(y0 + i as u32, 0.5));
-        pixels.fill_with(|column, row| {
-            let ray = camera.ray_from_terms(columns[column], rows[row]);
-            centre_pixel(x0 + column as u32, y0 + row as u32, &ray, &mut counters)
-        });
+        aov.cost = pixel_work.total() as f32 / self.camera_rays as f32;
+        (sum / f64::from(spp) * self.scale, aov)
     }
-    counters
 }
 
 /// Replaces the colours by a heat map of the cost AOV on a log scale, normalised by the
