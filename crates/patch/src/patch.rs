@@ -58,7 +58,7 @@ pub struct PatchPoint {
 }
 
 /// Value, first and second partial derivatives of a patch at one (u, v).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PatchDerivatives {
     pub point: DVec3,
     pub du: DVec3,
@@ -187,26 +187,52 @@ impl BezierPatch {
     }
 
     /// S, Sᵤ, Sᵥ and, with `SECOND`, Sᵤᵤ, Sᵤᵥ, Sᵥᵥ of a patch of degree ≤ 3 in u and in v
-    /// (higher degrees are not summed: the result is then meaningless), as
-    /// S = Σᵢ Bᵢⁿ(v) Σⱼ Bⱼᵐ(u) P[i][j] with every line's sum taken left to right. For a bicubic
-    /// patch these are the operations of [`Self::bicubic_sums`], which gives the same
-    /// results bit for bit.
+    /// ([`Self::bernstein_sums`] for its degrees; zero for higher degrees, which callers send
+    /// to de Casteljau).
     fn low_degree_sums<const SECOND: bool>(&self, u: f64, v: f64) -> PatchDerivatives {
-        let (m, n) = (self.degree_u, self.degree_v);
-        let (bu, du, d2u) = low_degree_basis(m, u);
-        let (bv, dv, d2v) = low_degree_basis(n, v);
-        let mut d = PatchDerivatives {
-            point: DVec3::ZERO,
-            du: DVec3::ZERO,
-            dv: DVec3::ZERO,
-            duu: DVec3::ZERO,
-            duv: DVec3::ZERO,
-            dvv: DVec3::ZERO,
-        };
-        for (i, line) in self.points.chunks_exact(m + 1).take(n + 1).enumerate() {
+        // One fully unrolled sum per degree pair: with the degrees known only at run time,
+        // the loops cost 251 instructions per bilinear evaluation (the renderer's ground).
+        match (self.degree_u, self.degree_v) {
+            (0, 0) => self.bernstein_sums::<0, 0, SECOND>(u, v),
+            (0, 1) => self.bernstein_sums::<0, 1, SECOND>(u, v),
+            (0, 2) => self.bernstein_sums::<0, 2, SECOND>(u, v),
+            (0, 3) => self.bernstein_sums::<0, 3, SECOND>(u, v),
+            (1, 0) => self.bernstein_sums::<1, 0, SECOND>(u, v),
+            (1, 1) => self.bernstein_sums::<1, 1, SECOND>(u, v),
+            (1, 2) => self.bernstein_sums::<1, 2, SECOND>(u, v),
+            (1, 3) => self.bernstein_sums::<1, 3, SECOND>(u, v),
+            (2, 0) => self.bernstein_sums::<2, 0, SECOND>(u, v),
+            (2, 1) => self.bernstein_sums::<2, 1, SECOND>(u, v),
+            (2, 2) => self.bernstein_sums::<2, 2, SECOND>(u, v),
+            (2, 3) => self.bernstein_sums::<2, 3, SECOND>(u, v),
+            (3, 0) => self.bernstein_sums::<3, 0, SECOND>(u, v),
+            (3, 1) => self.bernstein_sums::<3, 1, SECOND>(u, v),
+            (3, 2) => self.bernstein_sums::<3, 2, SECOND>(u, v),
+            (3, 3) => self.bernstein_sums::<3, 3, SECOND>(u, v),
+            _ => PatchDerivatives::default(),
+        }
+    }
+
+    /// S, Sᵤ, Sᵥ and, with `SECOND`, Sᵤᵤ, Sᵤᵥ, Sᵥᵥ of this patch, of degree `M × N` (≤ 3
+    /// each), as S = Σᵢ Bᵢᴺ(v) Σⱼ Bⱼᴹ(u) P[i][j] with every line's sum taken left to right
+    /// (zero if the patch has another number of points). For a bicubic patch these are the
+    /// operations of [`Self::bicubic_sums`], which gives the same results bit for bit.
+    #[inline(always)]
+    fn bernstein_sums<const M: usize, const N: usize, const SECOND: bool>(
+        &self,
+        u: f64,
+        v: f64,
+    ) -> PatchDerivatives {
+        let mut d = PatchDerivatives::default();
+        if self.points.len() != (M + 1) * (N + 1) {
+            return d;
+        }
+        let (bu, du, d2u) = low_degree_basis(M, u);
+        let (bv, dv, d2v) = low_degree_basis(N, v);
+        for (i, line) in self.points.chunks_exact(M + 1).enumerate() {
             let sum = |w: [f64; 4]| {
                 let mut total = w[0] * line[0];
-                for j in 1..=m.min(3) {
+                for j in 1..=M {
                     total += w[j] * line[j];
                 }
                 total
