@@ -111,7 +111,9 @@ pub fn render_into(
     };
 
     let tile_count = (wx1 - wx0).div_ceil(TILE) as u64 * (wy1 - wy0).div_ceil(TILE) as u64;
-    let bar = if options.progress {
+    // No bar at all rather than a hidden one: a hidden bar's `inc` still takes its lock and
+    // reads the clock, ~500 instructions per tile.
+    let bar = options.progress.then(|| {
         let bar = ProgressBar::with_draw_target(Some(tile_count), ProgressDrawTarget::stderr());
         if let Ok(style) = ProgressStyle::with_template(
             "{spinner} rendering [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
@@ -119,9 +121,7 @@ pub fn render_into(
             bar.set_style(style.progress_chars("=> "));
         }
         bar
-    } else {
-        ProgressBar::hidden()
-    };
+    });
     let exposure = scene.exposure.exp2();
     let footprints: Vec<Footprint> = accel
         .top_boxes()
@@ -151,7 +151,9 @@ pub fn render_into(
                     let tile = [tx, (tx + TILE).min(wx1), ty, (ty + TILE).min(wy1)];
                     let mut pixels = TilePixels { colors, aovs };
                     let c = render_tile(&ctx, options, tile, &footprints, exposure, &mut pixels);
-                    bar.inc(1);
+                    if let Some(bar) = &bar {
+                        bar.inc(1);
+                    }
                     c
                 })
                 .reduce(RenderCounters::default, |mut a, b| {
@@ -160,7 +162,9 @@ pub fn render_into(
                 })
         })
         .collect();
-    bar.finish_and_clear();
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
     let mut counters = RenderCounters::default();
     for c in band_counters {
         counters += c;
