@@ -81,6 +81,20 @@ pub fn new_film(scene: &Scene, options: &RenderOptions) -> Film {
     Film::new(camera.width, camera.height, wx0, wy0, wx1 - wx0, wy1 - wy0)
 }
 
+/// The integrator's context for `scene`: AO probes reach the scene's bounding radius, and
+/// the depth view spans the scene's bounding sphere seen from the eye.
+fn context<'a>(scene: &'a Scene, accel: &'a Accel, kind: IntegratorKind) -> Context<'a> {
+    let radius = 0.5 * scene.bounds.diagonal();
+    let distance = (scene.bounds.center() - scene.camera.eye).length();
+    Context {
+        scene,
+        accel,
+        kind,
+        ao_distance: radius,
+        depth_range: ((distance - radius).max(0.0), distance + radius),
+    }
+}
+
 /// [`render`] into a film from [`new_film`] with the same scene and options (every pixel is
 /// overwritten), so that repeated renders reuse its memory: first touching the 47 MB of a
 /// 1024×768 film costs 14–20 ms, a sixth of a 2-thread depth render of the teapot.
@@ -100,15 +114,7 @@ pub fn render_into(
         "render_into: the film does not match the scene's window"
     );
 
-    let radius = 0.5 * scene.bounds.diagonal();
-    let distance = (scene.bounds.center() - camera.eye).length();
-    let ctx = Context {
-        scene,
-        accel,
-        kind: options.integrator,
-        ao_distance: radius,
-        depth_range: ((distance - radius).max(0.0), distance + radius),
-    };
+    let ctx = context(scene, accel, options.integrator);
 
     let tile_count = (wx1 - wx0).div_ceil(TILE) as u64 * (wy1 - wy0).div_ceil(TILE) as u64;
     // No bar at all rather than a hidden one: a hidden bar's `inc` still takes its lock and
@@ -424,6 +430,86 @@ fn colour_cost(film: &mut Film) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accel::{AccelOptions, Method};
+
+    /// Every pixel of a one-sample render is what its centre ray gives when traced alone
+    /// through the accelerator and shaded by the integrator: the tile loop's per-column and
+    /// per-row ray terms, its culled tiles (filled from one pixel where misses are uniform)
+    /// and its writes into partial tiles (72×40) change no bit. All methods; the debug
+    /// views, AO and the path tracer (whose culled misses see the sky per pixel).
+    #[test]
+    fn one_sample_pixels_are_their_centre_rays() {
+        let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+        let text = r#"
+[camera]
+eye = [0.0, -9.0, 4.0]
+look_at = [0.2, 0.0, 1.4]
+fov = 35.0
+[film]
+width = 72
+height = 40
+spp = 1
+[ground]
+enabled = false
+[[object]]
+model = "teapot.bpt"
+material = "porcelain"
+"#;
+        let scene = Scene::from_str_in(text, "test.toml", &assets).unwrap();
+        let camera = &scene.camera;
+        for method in Method::ALL {
+            let accel_options = AccelOptions {
+                method,
+                ..AccelOptions::default()
+            };
+            let accel = Accel::build(&scene.objects, &accel_options, 9.0);
+            for kind in [
+                IntegratorKind::Depth,
+                IntegratorKind::Normals,
+                IntegratorKind::Id,
+                IntegratorKind::Ao,
+                IntegratorKind::Shaded,
+            ] {
+                let options = RenderOptions {
+                    integrator: kind,
+                    seed: 5,
+                    ..RenderOptions::default()
+                };
+                let (film, counters) = render(&scene, &accel, &options);
+                let culled = counters.rays.camera_culled;
+                assert!(
+                    culled > 0 && culled < counters.rays.camera,
+                    "{culled} culled"
+                );
+                let ctx = context(&scene, &accel, kind);
+                let scale = if kind == IntegratorKind::Shaded {
+                    scene.exposure.exp2()
+                } else {
+                    1.0
+                };
+                for y in 0..camera.height {
+                    for x in 0..camera.width {
+                        let ray = camera.ray(x, y, DVec2::splat(0.5));
+                        let mut work = Work::default();
+                        let hit = accel.intersect(&ray, &mut work);
+                        let mut aov = Aov::default();
+                        aov.record(hit.as_ref());
+                        aov.cost = work.total() as f32;
+                        let sampler = &mut Sampler::new(x, y, 0, options.seed);
+                        let mut ignored = RenderCounters::default();
+                        let c = ctx.sample(&ray, hit.as_ref(), &work, sampler, &mut ignored);
+                        assert!(c.is_finite());
+                        let i = film.index(x, y);
+                        let bits = |c: Color| c.to_array().map(f64::to_bits);
+                        let expected = (Color::ZERO + c) * scale;
+                        let at = format!("{method:?} {kind:?} ({x}, {y})");
+                        assert_eq!(bits(film.color[i]), bits(expected), "{at}");
+                        assert_eq!(film.aov[i], aov, "{at}");
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn crop_windows() {
