@@ -171,14 +171,22 @@ struct TriangleSet {
     /// patch size) dwarfs f32 rounding (2⁻²⁴ relative), and a vertex shared by two triangles
     /// rounds to the same f32 in both, so the watertight test stays watertight.
     quads: Vec<Triangle4>,
-    /// Per quad, the index in the attribute arrays of its lane 0 (lane k is `first + k`).
+    /// Per quad, the index in `attributes` of its lane 0 (lane k is `first + k`).
     quad_first: Vec<u32>,
-    /// Vertex normals per triangle (the patch normals at the corners' (u, v)).
-    normals: Vec<[Vec3; 3]>,
-    /// Patch parameters per triangle vertex.
-    uvs: Vec<[[f32; 2]; 3]>,
-    ids: Vec<PrimitiveId>,
-    flip: Vec<bool>,
+    /// What the hit record needs of each triangle, together: one bounds check and one or two
+    /// cache lines per hit, not four of each.
+    attributes: Vec<TriangleAttributes>,
+}
+
+/// A triangle's shading attributes.
+#[derive(Clone, Copy, Debug)]
+struct TriangleAttributes {
+    /// Vertex normals (the patch normals at the corners' (u, v)).
+    normals: [Vec3; 3],
+    /// Patch parameters per vertex.
+    uvs: [[f32; 2]; 3],
+    id: PrimitiveId,
+    flip: bool,
 }
 
 /// Subdivision patches whose cached sub-patches are the BVH's primitives, so that one BVH
@@ -677,27 +685,20 @@ impl Accel {
             .map(|o| tessellate_uniform(&o.patches, n as usize))
             .collect();
         let mut corners = Vec::new();
-        let mut all = TriangleSet {
-            quads: Vec::new(),
-            quad_first: Vec::new(),
-            normals: Vec::new(),
-            uvs: Vec::new(),
-            ids: Vec::new(),
-            flip: Vec::new(),
-        };
+        let mut attributes = Vec::new();
         for (o, (object, mesh)) in objects.iter().zip(&meshes).enumerate() {
             for t in 0..mesh.triangles.len() {
-                let attributes = mesh.triangle_attributes[t];
+                let vertices = mesh.triangle_attributes[t];
                 corners.push(mesh.triangle_positions(t).map(|p| p.as_vec3()));
-                all.normals
-                    .push(attributes.map(|k| mesh.normals[k as usize].as_vec3()));
-                all.uvs
-                    .push(attributes.map(|k| mesh.uvs[k as usize].as_vec2().to_array()));
-                all.ids.push(PrimitiveId {
-                    object: o as u32,
-                    patch: mesh.triangle_patch[t],
+                attributes.push(TriangleAttributes {
+                    normals: vertices.map(|k| mesh.normals[k as usize].as_vec3()),
+                    uvs: vertices.map(|k| mesh.uvs[k as usize].as_vec2().to_array()),
+                    id: PrimitiveId {
+                        object: o as u32,
+                        patch: mesh.triangle_patch[t],
+                    },
+                    flip: object.flip_normals,
                 });
-                all.flip.push(object.flip_normals);
             }
         }
         let boxes: Vec<_> = corners
@@ -718,17 +719,12 @@ impl Accel {
                 .iter()
                 .map(|&s| s as u32)
                 .collect(),
-            normals: reorder(&all.normals, &order),
-            uvs: reorder(&all.uvs, &order),
-            ids: reorder(&all.ids, &order),
-            flip: reorder(&all.flip, &order),
+            attributes: reorder(&attributes, &order),
         };
         let count = order.len();
         let geometry_bytes = set.quads.len() * std::mem::size_of::<Triangle4>()
-            + count * (std::mem::size_of::<[Vec3; 3]>() + std::mem::size_of::<[[f32; 2]; 3]>());
-        let bvh_bytes = bvh.bytes()
-            + set.quad_first.len() * std::mem::size_of::<u32>()
-            + count * (std::mem::size_of::<PrimitiveId>() + 1);
+            + count * std::mem::size_of::<TriangleAttributes>();
+        let bvh_bytes = bvh.bytes() + set.quad_first.len() * std::mem::size_of::<u32>();
         Accel {
             bvh,
             primitives: Primitives::Triangles(set),
@@ -902,11 +898,11 @@ impl TriangleSet {
     fn surface_hit(&self, slot: usize, found: LaneHit, ray: &Ray) -> SurfaceHit {
         let c = widen(&self.quads[slot].triangle(found.lane));
         let h: TriangleHit = found.triangle_hit(ray, c);
-        let slot = self.quad_first[slot] as usize + found.lane;
+        let a = &self.attributes[self.quad_first[slot] as usize + found.lane];
         let b = h.barycentric;
-        let mut normal = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or_zero();
-        let ns = self.normals[slot].map(|n| n.as_dvec3());
-        let mut shading = (b[0] * ns[0] + b[1] * ns[1] + b[2] * ns[2]).normalize_or(normal);
+        let mut normal = unit_or((c[1] - c[0]).cross(c[2] - c[0]), DVec3::ZERO);
+        let ns = a.normals.map(|n| n.as_dvec3());
+        let mut shading = unit_or(b[0] * ns[0] + b[1] * ns[1] + b[2] * ns[2], normal);
         // The triangle's winding follows ∂S/∂u × ∂S/∂v except where the grid collapses;
         // orient the face normal by the interpolated one.
         if normal.dot(shading) < 0.0 {
@@ -915,12 +911,12 @@ impl TriangleSet {
         if normal == DVec3::ZERO {
             normal = shading;
         }
-        if self.flip[slot] {
+        if a.flip {
             normal = -normal;
             shading = -shading;
         }
-        let uv = self.uvs[slot].map(|p| p.map(f64::from));
-        let id = self.ids[slot];
+        let uv = a.uvs.map(|p| p.map(f64::from));
+        let id = a.id;
         SurfaceHit {
             t: h.t,
             point: h.point,
@@ -932,6 +928,19 @@ impl TriangleSet {
             object: id.object,
             patch: id.patch,
         }
+    }
+}
+
+/// `v` scaled to unit length, or `fallback` where 1/‖v‖ is not finite and positive: glam's
+/// `normalize_or`, bit for bit, with that test as two float compares (NaN fails both)
+/// instead of its integer bit tests (~25 instructions per hit record).
+#[inline]
+fn unit_or(v: DVec3, fallback: DVec3) -> DVec3 {
+    let rcp = 1.0 / v.length();
+    if rcp > 0.0 && rcp < f64::INFINITY {
+        v * rcp
+    } else {
+        fallback
     }
 }
 
