@@ -136,7 +136,9 @@ impl WatertightRay4 {
         }
         let origin = ray.origin.as_vec3();
         let dir = ray.dir.as_vec3();
-        if !(origin.is_finite() && dir.is_finite()) || dir == Vec3::ZERO {
+        // All six finite exactly when the sum of the x − x is 0 (as in `Ray::is_valid`).
+        let zeros = (origin - origin) + (dir - dir);
+        if zeros.x + zeros.y + zeros.z != 0.0 || dir == Vec3::ZERO {
             return None;
         }
         let a = dir.abs();
