@@ -61,7 +61,8 @@ impl Ray {
     pub fn is_valid(&self) -> bool {
         // x − x is +0 exactly for finite x and NaN for ±∞ and NaN, so the sum of these is 0
         // exactly when all six coordinates are finite: float arithmetic and one compare
-        // instead of six integer bit tests (the three methods −3 to −4 instructions per camera ray with the same test in `WatertightRay4::new`).
+        // instead of six integer bit tests (with the same test in `WatertightRay4::new`,
+        // 3–4 instructions fewer per camera ray for every method).
         let zeros = (self.origin - self.origin) + (self.dir - self.dir);
         zeros.x + zeros.y + zeros.z == 0.0
             && self.dir.length_squared() > 0.0
