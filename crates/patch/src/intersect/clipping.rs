@@ -567,12 +567,16 @@ impl ClippingIntersector {
         let Some(start) = affine_root(corners.map(DVec3::truncate)) else {
             return Pretested::Clip { handed_over: true };
         };
-        match self.newton_from(frame, &Region::FULL, start, frame.t_max, work) {
-            Some(root) => {
+        match self.newton_single(frame, &Region::FULL, start, frame.t_max, work) {
+            SingleRoot::Found(root) => {
                 work.nodes_visited += 1;
                 Pretested::Hit(root)
             }
-            None => Pretested::Clip { handed_over: true },
+            SingleRoot::OutsideInterval => {
+                work.nodes_visited += 1;
+                Pretested::Miss
+            }
+            SingleRoot::Undecided => Pretested::Clip { handed_over: true },
         }
     }
 
@@ -690,15 +694,18 @@ impl ClippingIntersector {
                     single_tried = true;
                     // With no affine root in reach the model's root lies far outside: most
                     // likely a miss, which a clip rejects for less than a failed Newton costs.
-                    if let Some(start) = affine_root(corners(cur, m, n))
-                        && let Some(r) =
-                            self.newton_from(frame, &region, region.at(start), t_far, work)
-                    {
-                        if keep_nearest(&mut best, &mut t_far, r) && any_hit {
-                            return best;
-                        }
-                        if region.contains(r.u, r.v) {
-                            break 'step false;
+                    if let Some(start) = affine_root(corners(cur, m, n)) {
+                        match self.newton_single(frame, &region, region.at(start), t_far, work) {
+                            SingleRoot::Found(r) => {
+                                if keep_nearest(&mut best, &mut t_far, r) && any_hit {
+                                    return best;
+                                }
+                                if region.contains(r.u, r.v) {
+                                    break 'step false;
+                                }
+                            }
+                            SingleRoot::OutsideInterval => break 'step false,
+                            SingleRoot::Undecided => {}
                         }
                     }
                 }
@@ -856,18 +863,73 @@ impl ClippingIntersector {
         t_far: f64,
         work: &mut Work,
     ) -> Option<NewtonRoot> {
+        let frame = frame.with_t_max(t_far);
+        self.newton_anywhere(&frame, region, start, work)?
+            .accepted(&frame)
+    }
+
+    /// [`Self::newton_from`] without the acceptance test (the frame's interval is the
+    /// search's): where Newton converged, whether or not in the patch and the interval.
+    fn newton_anywhere(
+        &self,
+        frame: &RayFrame,
+        region: &Region,
+        start: (f64, f64),
+        work: &mut Work,
+    ) -> Option<NewtonRoot> {
         // `tolerance` with its residual scaled by EARLY_POLISH (made here rather than
         // stored: the pieces' bytes).
         let mut early = self.tolerance;
         early.residual *= EARLY_POLISH;
-        newton::refine(
+        newton::refine_anywhere(
             &self.patch,
-            &frame.with_t_max(t_far),
+            frame,
             &early,
             start,
             &region.newton_bounds(),
             work,
         )
+        .ok()
+    }
+
+    /// [`Self::newton_from`] on a region whose distance patch provably vanishes at most once
+    /// (`single_root`), which also tells when the region holds no root in the interval:
+    /// when Newton converges inside the region, that root is the region's only one, and if
+    /// its t lies outside `[t_min, t_far]` by more than its uncertainty, no clip can find
+    /// another. The uncertainty: the converged point is within its residual r (plus the
+    /// evaluation's rounding e) of the ray's line, and the surface crosses the line at angle
+    /// θ to its normal, so the crossing lies within (r + e)/|cos θ| of the point along the
+    /// ray, to first order; four times that, plus the rounding of t. That is the common case
+    /// of a secondary ray leaving its own surface (its root at t ≈ −offset/|cos θ| lies
+    /// before t_min = 0; the offset is twice the convergence radius, against the polished
+    /// r ≈ 1e-3 of it here) and of one whose root lies beyond an occluder or its light.
+    fn newton_single(
+        &self,
+        frame: &RayFrame,
+        region: &Region,
+        start: (f64, f64),
+        t_far: f64,
+        work: &mut Work,
+    ) -> SingleRoot {
+        let frame = frame.with_t_max(t_far);
+        let Some(root) = self.newton_anywhere(&frame, region, start, work) else {
+            return SingleRoot::Undecided;
+        };
+        if let Some(accepted) = root.accepted(&frame) {
+            return SingleRoot::Found(accepted);
+        }
+        let cos = root.cos_incidence.abs();
+        if !region.contains(root.u, root.v) || cos.is_nan() || cos < MIN_EXCLUSION_COS {
+            return SingleRoot::Undecided;
+        }
+        let distance = root.residual + self.tolerance.eval_error.length();
+        let t_rounding = gamma(8) * (root.t.abs() + frame.origin_magnitude / frame.dir_length);
+        let margin = 4.0 * distance / (frame.dir_length * cos) + t_rounding;
+        if root.t < frame.t_min - margin || root.t > t_far + margin {
+            SingleRoot::OutsideInterval
+        } else {
+            SingleRoot::Undecided
+        }
     }
 
     /// The root reported for a region that clipping has shrunk to the tolerance: S at its
@@ -889,6 +951,22 @@ impl ClippingIntersector {
         })
     }
 }
+
+/// What Newton tells of a region that holds at most one root ([`ClippingIntersector::newton_single`]).
+enum SingleRoot {
+    /// A root in the patch and the interval (not necessarily in the region).
+    Found(NewtonRoot),
+    /// The region's only root lies outside the interval: it holds none in it.
+    OutsideInterval,
+    /// Neither: clipping must decide.
+    Undecided,
+}
+
+/// The smallest |cos θ| (of the angle between the ray and the normal at a root) at which
+/// [`ClippingIntersector::newton_single`] trusts a root's t to exclude the interval: nearer
+/// to tangent, t is too ill-conditioned (its error grows as 1/|cos θ|), and at poles θ is
+/// undefined (NaN). The value of subdivision's `MIN_TWIN_COS` (≈ 87°).
+const MIN_EXCLUSION_COS: f64 = 0.05;
 
 /// Keeps `root` as the search's best when it is nearer than `t_far` (or the first found),
 /// and says whether it did.
@@ -1768,6 +1846,56 @@ mod tests {
         let frame = RayFrame::new(&Ray::new(DVec3::new(0.1, 0.2, 5.0), -DVec3::Z)).unwrap();
         let net: Vec<DVec3> = dome().points().iter().map(|p| frame.project(*p)).collect();
         assert!(!single_root(&net, 3, 3, 0.0));
+    }
+
+    /// Rays leaving a cap from their hits (offset by the hit's error bound along the normal,
+    /// as the renderer spawns them) into the outer half-space, and rays whose hit lies
+    /// beyond their t_max, meet nothing and need hardly any clip: a region's single root
+    /// lies outside the interval (before the origin, or beyond t_max).
+    #[test]
+    fn roots_outside_the_interval_need_no_clips() {
+        let patch = BezierPatch::from_fn(3, 3, |i, j| {
+            let (x, y) = (j as f64 / 3.0, i as f64 / 3.0);
+            DVec3::new(x, y, 1.0 - (x * x + 2.0 * y * y) / 2.0 + 0.3 * x * y)
+        });
+        let clip = ClippingIntersector::new(&patch, DEFAULT_TOLERANCE);
+        let mut rng = Rng(9);
+        let mut tested = 0;
+        let (mut clips, mut most) = ([0u64; 2], 0);
+        for _ in 0..300 {
+            let target = patch.eval(rng.range(0.05, 0.95), rng.range(0.05, 0.95));
+            let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
+            let origin = target + 2.0 * (DVec3::Z + tilt);
+            let inward = Ray::new(origin, target - origin);
+            let Some(hit) = clip.intersect(&inward, &mut Work::default()) else {
+                continue;
+            };
+            // The side the ray came from, and pbrt's offset of a spawned ray's origin.
+            let side = if hit.normal.dot(inward.dir) < 0.0 {
+                hit.normal
+            } else {
+                -hit.normal
+            };
+            let offset = hit.error.dot(side.abs()) * side;
+            let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
+            let leaving = Ray::new(hit.point + offset, side + tilt);
+            let short = inward.with_interval(0.0, 0.5 * hit.t);
+            for (k, ray) in [leaving, short].into_iter().enumerate() {
+                let mut work = Work::default();
+                assert!(clip.intersect(&ray, &mut work).is_none(), "{ray:?}");
+                clips[k] += work.clip_iterations;
+                most = most.max(work.clip_iterations);
+            }
+            tested += 1;
+        }
+        assert!(tested > 250, "only {tested} hits");
+        // Measured: 149 and 3 clips in all, at most 1 per ray (one clip where the whole
+        // patch's cone test fails for the ray and a half passes it); 2 009 and 7, at most 8,
+        // when Newton's root outside the interval was not used.
+        assert!(
+            clips[0] + clips[1] <= tested as u64 && most <= 2,
+            "{clips:?}, {most}"
+        );
     }
 
     #[test]
