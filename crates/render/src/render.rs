@@ -1,6 +1,7 @@
-//! The render loop: the image is cut into 16×16 tiles rendered in parallel by rayon; every
-//! pixel's samples depend only on (pixel, sample, seed), and tiles are gathered in order, so
-//! the image is bit-identical for any number of threads.
+//! The render loop: the image is cut into 16×16 tiles rendered in parallel by rayon, each
+//! into its own pixels of the film; every pixel's samples depend only on (pixel, sample,
+//! seed) and the counters are integer sums, so the image and the statistics are
+//! bit-identical for any number of threads.
 
 use glam::{DVec2, DVec3};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
