@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use patchtrace_patch::{Ray, Work};
+use patchtrace_patch::{Ray, Work, all_finite};
 use rayon::prelude::*;
 
 use crate::accel::{Accel, SurfaceHit};
@@ -362,7 +362,7 @@ impl TileJob<'_> {
         counters.work += work;
         // A NaN or ∞ sample (never expected) must not poison the pixel.
         let mut sum = Color::ZERO;
-        if is_finite(c) {
+        if all_finite([c]) {
             sum += c;
         }
         (sum * self.scale, aov)
@@ -393,7 +393,7 @@ impl TileJob<'_> {
             let c = self
                 .ctx
                 .sample(&ray, hit.as_ref(), &work, &mut sampler, counters);
-            if is_finite(c) {
+            if all_finite([c]) {
                 sum += c;
             }
         }
@@ -407,15 +407,6 @@ impl TileJob<'_> {
         aov.cost = pixel_work.total() as f32 / self.camera_rays as f32;
         (sum / f64::from(spp) * self.scale, aov)
     }
-}
-
-/// `c.is_finite()` in float arithmetic and one compare instead of an integer bit test per
-/// component: 0·x is ±0 for finite x and NaN for ±∞ and NaN, so the sum of the three is 0
-/// exactly when all are finite (as in `Ray::is_valid`).
-#[inline]
-fn is_finite(c: Color) -> bool {
-    let zeros = c * 0.0;
-    zeros.x + zeros.y + zeros.z == 0.0
 }
 
 /// Replaces the colours by a heat map of the cost AOV on a log scale, normalised by the
@@ -516,31 +507,6 @@ material = "porcelain"
                         assert_eq!(bits(film.color[i]), bits(expected), "{at}");
                         assert_eq!(film.aov[i], aov, "{at}");
                     }
-                }
-            }
-        }
-    }
-
-    /// `is_finite` agrees with `DVec3::is_finite` for every combination of zeros, extreme
-    /// finite values, subnormals, infinities and NaN.
-    #[test]
-    fn is_finite_matches_glam() {
-        let values = [
-            0.0,
-            -0.0,
-            1.0,
-            f64::MAX,
-            f64::MIN,
-            f64::from_bits(1),
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-        ];
-        for x in values {
-            for y in values {
-                for z in values {
-                    let c = Color::new(x, y, z);
-                    assert_eq!(is_finite(c), c.is_finite(), "{c:?}");
                 }
             }
         }

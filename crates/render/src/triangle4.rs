@@ -136,7 +136,8 @@ impl WatertightRay4 {
         }
         let origin = ray.origin.as_vec3();
         let dir = ray.dir.as_vec3();
-        // All six finite exactly when the sum of the 0·x is 0 (as in `Ray::is_valid`).
+        // All six finite exactly when the sum of the 0·x is 0 (`patchtrace_patch::all_finite`,
+        // in f32).
         let zeros = origin * 0.0 + dir * 0.0;
         if zeros.x + zeros.y + zeros.z != 0.0 || dir == Vec3::ZERO {
             return None;

@@ -59,12 +59,7 @@ impl Ray {
     /// a non-empty interval. Intersectors return no hit for any other ray.
     #[inline]
     pub fn is_valid(&self) -> bool {
-        // 0·x is ±0 for finite x and NaN for ±∞ and NaN, so the sum of these is 0 exactly
-        // when all six coordinates are finite: float arithmetic and one compare instead of
-        // six integer bit tests (with the same test in `WatertightRay4::new`, 3–4
-        // instructions fewer per camera ray for every method).
-        let zeros = self.origin * 0.0 + self.dir * 0.0;
-        zeros.x + zeros.y + zeros.z == 0.0
+        crate::all_finite([self.origin, self.dir])
             && self.dir.length_squared() > 0.0
             && self.t_min <= self.t_max
             && !self.t_min.is_nan()
