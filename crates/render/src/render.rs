@@ -19,6 +19,13 @@ use crate::stats::RenderCounters;
 
 const TILE: u32 = 16;
 
+/// The fewest tiles of a band one rayon task renders. With one tile per task, stealing the
+/// culled tiles (~14 instructions per pixel) cost more than they hold: the bench view's
+/// tessellation at 2 threads ran 1.83–1.88× its 1-thread speed, against 1.88–2.02× with 16
+/// and 1.99–2.07× with whole bands (64 tiles at 1024 pixels; `patchtrace bench`, best of
+/// 9–15, alternating). A quarter band keeps the tail of a long shaded render short.
+const TILES_PER_TASK: usize = 16;
+
 /// What to render, beyond the scene.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderOptions {
@@ -153,6 +160,7 @@ pub fn render_into(
                 .par_chunks_mut(rows)
                 .zip(aovs.par_chunks_mut(rows))
                 .enumerate()
+                .with_min_len(TILES_PER_TASK)
                 .map(|(column, (colors, aovs))| {
                     let tx = wx0 + column as u32 * TILE;
                     let tile = [tx, (tx + TILE).min(wx1), ty, (ty + TILE).min(wy1)];
