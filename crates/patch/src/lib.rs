@@ -37,7 +37,7 @@ pub use curve::{
 };
 pub use ffd::{Axis, BezierVolume, deviation_bound, max_deviation};
 pub use intersect::clipping::ClippingIntersector;
-pub use intersect::subdivision::SubdivisionIntersector;
+pub use intersect::subdivision::{LeavingPoint, SubdivisionIntersector};
 pub use intersect::tessellation::TessellatedIntersector;
 pub use intersect::triangle::{TriangleHit, WatertightRay, intersect_triangle};
 pub use intersect::{DEFAULT_TOLERANCE, PatchHit, PatchIntersector, Ray, Work};

@@ -25,8 +25,8 @@ use obvhs::bvh2::builder::build_bvh2;
 use patchtrace_patch::intersect::newton::{NewtonRoot, RayFrame};
 use patchtrace_patch::intersect::subdivision::{MAX_DEPTH, MIN_DEPTH};
 use patchtrace_patch::{
-    Aabb, ClippingIntersector, Mesh, PatchHit, PatchIntersector, Ray, SubdivisionIntersector,
-    TriangleHit, Work, tessellate_uniform,
+    Aabb, ClippingIntersector, LeavingPoint, Mesh, PatchHit, PatchIntersector, Ray,
+    SubdivisionIntersector, TriangleHit, Work, tessellate_uniform,
 };
 use rayon::prelude::*;
 
@@ -97,6 +97,20 @@ pub struct SurfaceHit {
     pub object: u32,
     /// Index of the patch within its object's model.
     pub patch: u32,
+    /// Where the hit lies among the accelerator's own primitives, for rays leaving it
+    /// ([`Accel::intersect_from`]); `None` for hits made elsewhere.
+    pub source: Option<HitSource>,
+}
+
+/// A hit's place among an accelerator's primitives: the subdivision method's patch (an
+/// index into its patch set) and the parameters there, in f32 (their rounding, ≤ 6e-8, is
+/// far inside the leaves' margin for them: `LEAVING_MARGIN`, 1e-6). Opaque: only the
+/// accelerator that made the hit reads it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HitSource {
+    patch: u32,
+    u: f32,
+    v: f32,
 }
 
 /// Which patch a primitive belongs to.
@@ -202,6 +216,29 @@ struct SubPatchSet {
     sub_patches: Vec<(u32, u32)>,
 }
 
+/// The surface point a secondary ray leaves, on the subdivision method's patch `patch`.
+#[derive(Clone, Copy, Debug)]
+struct Leaving {
+    patch: u32,
+    point: LeavingPoint,
+}
+
+impl Leaving {
+    /// The point `ray` leaves, if it was spawned from `from`, a hit of this accelerator's
+    /// subdivision patches.
+    fn of(ray: &Ray, from: &SurfaceHit) -> Option<Self> {
+        let source = from.source?;
+        Some(Self {
+            patch: source.patch,
+            point: LeavingPoint {
+                u: f64::from(source.u),
+                v: f64::from(source.v),
+                cos_incidence: from.normal.dot(ray.dir) / ray.dir.length(),
+            },
+        })
+    }
+}
+
 /// The BVH primitives of an exact method: every slot answers a ray given by its frame
 /// (built once per ray, not once per primitive), and the nearest answer becomes the scene's
 /// hit record, made once per ray.
@@ -211,12 +248,13 @@ trait ExactPrimitives {
     /// The nearest (or, with `any_hit`, any) intersection of primitive `slot` with t in the
     /// frame's interval. `best` is the closest-hit search's nearest find so far (at the
     /// frame's t_max), which a primitive may use to skip a test that could only find it
-    /// again.
+    /// again; `leaving`, the surface point a secondary ray leaves, likewise.
     fn find(
         &self,
         slot: usize,
         frame: &RayFrame,
         best: Option<&Self::Found>,
+        leaving: Option<&Leaving>,
         any_hit: bool,
         work: &mut Work,
     ) -> Option<Self::Found>;
@@ -235,20 +273,25 @@ impl ExactPrimitives for SubPatchSet {
     /// 2 575 → 2 488 instructions per camera ray; `patchtrace compare scenes/teapot.toml
     /// --methods reference,subdivision` gives the same hit/miss count (0 differ) and depth
     /// and normal errors against the f64 oracle.
+    ///
+    /// A leaf is skipped likewise when it holds the point a secondary ray leaves (see
+    /// [`Accel::intersect_from`]).
     #[inline]
     fn find(
         &self,
         slot: usize,
         frame: &RayFrame,
         best: Option<&Self::Found>,
+        leaving: Option<&Leaving>,
         any_hit: bool,
         work: &mut Work,
     ) -> Option<Self::Found> {
         let (patch, k) = self.sub_patches[slot];
         let intersector = &self.patches.intersectors[patch as usize];
         let known = best.filter(|b| b.0 == patch as usize).map(|b| &b.1);
-        let root =
-            intersector.intersect_sub_patch_after(frame, self.level, k, known, any_hit, work)?;
+        let leaving = leaving.filter(|l| l.patch == patch).map(|l| &l.point);
+        let root = intersector
+            .intersect_sub_patch_after(frame, self.level, k, known, leaving, any_hit, work)?;
         Some((patch as usize, root))
     }
 
@@ -258,7 +301,14 @@ impl ExactPrimitives for SubPatchSet {
 
     fn surface_hit(&self, (patch, root): Self::Found) -> SurfaceHit {
         let h = self.patches.intersectors[patch].hit_from_root(&root);
-        self.patches.surface_hit(patch, h)
+        SurfaceHit {
+            source: Some(HitSource {
+                patch: patch as u32,
+                u: h.u as f32,
+                v: h.v as f32,
+            }),
+            ..self.patches.surface_hit(patch, h)
+        }
     }
 }
 
@@ -272,6 +322,7 @@ impl ExactPrimitives for PatchSet<ClippingIntersector> {
         slot: usize,
         frame: &RayFrame,
         _best: Option<&Self::Found>,
+        _leaving: Option<&Leaving>,
         any_hit: bool,
         work: &mut Work,
     ) -> Option<Self::Found> {
@@ -306,6 +357,7 @@ impl<I> PatchSet<I> {
             error: h.error,
             object: id.object,
             patch: id.patch,
+            source: None,
         }
     }
 }
@@ -788,8 +840,8 @@ impl Accel {
     /// The closest hit with t ∈ [ray.t_min, ray.t_max].
     pub fn intersect(&self, ray: &Ray, work: &mut Work) -> Option<SurfaceHit> {
         match &self.primitives {
-            Primitives::Subdivision(set) => Self::intersect_exact(&self.bvh, set, ray, work),
-            Primitives::Clipping(set) => Self::intersect_exact(&self.bvh, set, ray, work),
+            Primitives::Subdivision(set) => Self::intersect_exact(&self.bvh, set, ray, None, work),
+            Primitives::Clipping(set) => Self::intersect_exact(&self.bvh, set, ray, None, work),
             Primitives::Triangles(set) => {
                 let (box_ray, box_t_max) = Self::box_ray(ray)?;
                 // Prepared at the first leaf, as the exact methods' frame
@@ -830,6 +882,7 @@ impl Accel {
         bvh: &WideBvh,
         set: &P,
         ray: &Ray,
+        leaving: Option<&Leaving>,
         work: &mut Work,
     ) -> Option<SurfaceHit> {
         let (box_ray, box_t_max) = Self::box_ray(ray)?;
@@ -842,7 +895,7 @@ impl Accel {
             };
             // In place: a copy of the frame per leaf was a `memcpy` call.
             frame.t_max = t_max;
-            match set.find(slot, frame, best.as_ref(), false, work) {
+            match set.find(slot, frame, best.as_ref(), leaving, false, work) {
                 // The intersectors honour [t_min, t_max]; the traversal does not know t_min.
                 Some(found) if P::t(&found) >= ray.t_min && P::t(&found) <= t_max => {
                     t_max = P::t(&found);
@@ -857,24 +910,61 @@ impl Accel {
 
     /// Whether `ray` hits any primitive of an exact method (any-hit traversal; the frame is
     /// made at the first leaf, as in [`Accel::intersect_exact`]).
-    fn hits_exact<P: ExactPrimitives>(&self, set: &P, ray: &Ray, work: &mut Work) -> bool {
+    fn hits_exact<P: ExactPrimitives>(
+        &self,
+        set: &P,
+        ray: &Ray,
+        leaving: Option<&Leaving>,
+        work: &mut Work,
+    ) -> bool {
         let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
             return false;
         };
         let mut frame = None;
         self.bvh.traverse_any(&box_ray, box_t_max, |slot| {
             match frame.get_or_insert_with(|| RayFrame::new(ray)) {
-                Some(frame) => set.find(slot, frame, None, true, work).is_some(),
+                Some(frame) => set.find(slot, frame, None, leaving, true, work).is_some(),
                 None => false,
             }
         })
     }
 
+    /// [`Self::intersect`] for a ray spawned from `from`, one of this accelerator's hits, by
+    /// `integrator::spawn_ray` (its origin offset from `from.point` by the hit's error bound
+    /// to the side the ray goes). The subdivision method skips the sub-patches that can only
+    /// hold the point the ray leaves (see `SubdivisionIntersector::intersect_sub_patch_after`):
+    /// the same hits, with 35 % fewer evaluations of S on the default scene (`--quick`).
+    #[inline(never)]
+    pub fn intersect_from(
+        &self,
+        ray: &Ray,
+        from: &SurfaceHit,
+        work: &mut Work,
+    ) -> Option<SurfaceHit> {
+        match &self.primitives {
+            Primitives::Subdivision(set) => {
+                Self::intersect_exact(&self.bvh, set, ray, Leaving::of(ray, from).as_ref(), work)
+            }
+            _ => self.intersect(ray, work),
+        }
+    }
+
+    /// [`Self::intersect_p`] for a ray spawned from `from`, as [`Self::intersect_from`].
+    #[inline(never)]
+    pub fn intersect_p_from(&self, ray: &Ray, from: &SurfaceHit, work: &mut Work) -> bool {
+        match &self.primitives {
+            Primitives::Subdivision(set) => {
+                self.hits_exact(set, ray, Leaving::of(ray, from).as_ref(), work)
+            }
+            _ => self.intersect_p(ray, work),
+        }
+    }
+
     /// Whether anything is hit with t ∈ [ray.t_min, ray.t_max] (shadow rays).
     pub fn intersect_p(&self, ray: &Ray, work: &mut Work) -> bool {
         match &self.primitives {
-            Primitives::Subdivision(set) => self.hits_exact(set, ray, work),
-            Primitives::Clipping(set) => self.hits_exact(set, ray, work),
+            Primitives::Subdivision(set) => self.hits_exact(set, ray, None, work),
+            Primitives::Clipping(set) => self.hits_exact(set, ray, None, work),
             Primitives::Triangles(set) => {
                 let Some((box_ray, box_t_max)) = Self::box_ray(ray) else {
                     return false;
@@ -927,6 +1017,7 @@ impl TriangleSet {
             error: h.error,
             object: id.object,
             patch: id.patch,
+            source: None,
         }
     }
 }

@@ -112,12 +112,19 @@ impl Context<'_> {
         &self.scene.materials[self.scene.objects[hit.object as usize].material]
     }
 
-    fn trace(&self, ray: &Ray, counters: &mut RenderCounters) -> Option<SurfaceHit> {
-        self.accel.intersect(ray, &mut counters.work)
+    /// The first hit of a ray spawned from `from` ([`spawn_ray`]).
+    fn trace_from(
+        &self,
+        ray: &Ray,
+        from: &SurfaceHit,
+        counters: &mut RenderCounters,
+    ) -> Option<SurfaceHit> {
+        self.accel.intersect_from(ray, from, &mut counters.work)
     }
 
-    fn occluded(&self, ray: &Ray, counters: &mut RenderCounters) -> bool {
-        self.accel.intersect_p(ray, &mut counters.work)
+    /// Whether a ray spawned from `from` ([`spawn_ray`]) hits anything.
+    fn occluded_from(&self, ray: &Ray, from: &SurfaceHit, counters: &mut RenderCounters) -> bool {
+        self.accel.intersect_p_from(ray, from, &mut counters.work)
     }
 
     /// The colour of one camera sample whose ray `ray` first hit `first` (traced by the
@@ -170,7 +177,7 @@ impl Context<'_> {
         }
         counters.rays.ambient_occlusion += 1;
         let probe = spawn_ray(h, w, self.ao_distance);
-        if self.occluded(&probe, counters) {
+        if self.occluded_from(&probe, h, counters) {
             Color::ZERO
         } else {
             Color::ONE
@@ -247,7 +254,7 @@ impl Context<'_> {
                     }
                     counters.rays.shadow += 1;
                     let shadow = spawn_ray(&h, ls.wi, ls.distance);
-                    if !self.occluded(&shadow, counters) {
+                    if !self.occluded_from(&shadow, &h, counters) {
                         // Power heuristic (Veach and Guibas, SIGGRAPH 1995) against BSDF
                         // sampling, which can also reach area lights.
                         let weight = if light.is_delta() {
@@ -298,7 +305,7 @@ impl Context<'_> {
                 }
                 throughput /= q;
             }
-            hit = self.trace(&ray, counters);
+            hit = self.trace_from(&ray, &h, counters);
         }
         radiance
     }

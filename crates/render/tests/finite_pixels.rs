@@ -474,6 +474,7 @@ fn hit_check_flags_bad_records() {
         error: DVec3::splat(1e-12),
         object: 0,
         patch: 0,
+        source: None,
     };
     assert_eq!(bad_hit(&good), None);
     for bad in [

@@ -80,6 +80,25 @@ const MISS_PROOF_LEVELS: u32 = 4;
 /// 3.57 evaluations per ray.
 const BILINEAR_START_STEPS: usize = 1;
 
+/// How far inside a leaf's Newton region (in parameter) the point a ray leaves must lie for
+/// the leaf to be skipped (`intersect_sub_patch_after`): the ray crosses the surface within
+/// its origin's offset and the hit's error of that point, ~1e-8 of the patch's parameter
+/// range for tangents of 1 % of the patch size, and callers may round the point's
+/// parameters to f32 (≤ 6e-8); over ten times both.
+const LEAVING_MARGIN: f64 = 1e-6;
+
+/// A point of a patch that a ray leaves (its origin offset from there by the hit's error
+/// bound, to the side the ray goes): the ray's line crosses the surface there, behind the
+/// origin. For [`SubdivisionIntersector::intersect_sub_patch_after`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeavingPoint {
+    /// The patch's parameters of the point.
+    pub u: f64,
+    pub v: f64,
+    /// cos θ between the ray's direction and the normal there.
+    pub cos_incidence: f64,
+}
+
 const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 1;
 
 /// One patch with its cached quadtree of sub-patch bounds.
@@ -536,7 +555,7 @@ impl SubdivisionIntersector {
                 })?,
         };
         // Occlusion needs a root, not the nearest one.
-        if any_hit || single_crossing && !self.creases_possible(&root) {
+        if any_hit || single_crossing && !self.creases_possible(root.cos_incidence) {
             return Some(root);
         }
         let cos = root.cos_incidence.abs();
@@ -661,12 +680,13 @@ impl SubdivisionIntersector {
         axis.dot(frame.t_axis).abs() * frame.dir_length > cone[3] as f64
     }
 
-    /// Whether a crease the sampled normal cones miss may hide a second crossing near
-    /// `root`: the ray is nearly tangent there (|cos θ| < [`MIN_TWIN_COS`], or NaN at a pole,
-    /// where the cross product vanishes) on a patch whose cones are not exact.
+    /// Whether a crease the sampled normal cones miss may hide a second crossing near a root
+    /// where the ray makes `cos_incidence` with the normal: the ray is nearly tangent there
+    /// (|cos θ| < [`MIN_TWIN_COS`], or NaN at a pole, where the cross product vanishes) on a
+    /// patch whose cones are not exact.
     #[inline]
-    fn creases_possible(&self, root: &newton::NewtonRoot) -> bool {
-        let cos = root.cos_incidence.abs();
+    fn creases_possible(&self, cos_incidence: f64) -> bool {
+        let cos = cos_incidence.abs();
         !self.exact_cones && (cos.is_nan() || cos < MIN_TWIN_COS)
     }
 
@@ -709,16 +729,20 @@ impl SubdivisionIntersector {
         any_hit: bool,
         work: &mut Work,
     ) -> Option<newton::NewtonRoot> {
-        self.intersect_sub_patch_after(frame, level, index, None, any_hit, work)
+        self.intersect_sub_patch_after(frame, level, index, None, None, any_hit, work)
     }
 
     /// [`Self::intersect_sub_patch`] for a closest-hit search that has already found `known`
-    /// on this patch, at t = the frame's t_max: a leaf whose Newton region holds that root
-    /// and which the ray crosses only once there (by the leaf's normal cone, the rule of
-    /// `leaf_root`; not where the root is nearly tangent) has no other root, and is skipped
-    /// without a test. The ray through a root near a leaf edge reaches the neighbouring leaf
-    /// too, whose Newton would converge to the same root again. `known` is used on leaves
-    /// (`level` at the tree's depth) only.
+    /// on this patch, at t = the frame's t_max, and for a ray `leaving` a point of this patch:
+    /// a leaf whose Newton region holds that root, or the point it leaves, and which the ray
+    /// crosses only once there (by the leaf's normal cone, the rule of `leaf_root`; not where
+    /// the ray is nearly tangent) has no other root, and is skipped without a test. The ray
+    /// through a root near a leaf edge reaches the neighbouring leaf too, whose Newton would
+    /// converge to the same root again; a ray leaving the surface from a point offset by its
+    /// error bound crosses it there, just behind its origin, where Newton would converge
+    /// and reject the root (default scene, shaded, `--quick`: 155 000 such leaf tests and
+    /// 35 % of all evaluations of S). `known` and `leaving` are used on leaves (`level` at
+    /// the tree's depth) only.
     #[inline]
     pub fn intersect_sub_patch_after(
         &self,
@@ -726,6 +750,7 @@ impl SubdivisionIntersector {
         level: u32,
         index: u32,
         known: Option<&newton::NewtonRoot>,
+        leaving: Option<&LeavingPoint>,
         any_hit: bool,
         work: &mut Work,
     ) -> Option<newton::NewtonRoot> {
@@ -734,16 +759,36 @@ impl SubdivisionIntersector {
         let (iu, iv) = (index % side, index / side);
         if level == self.depth {
             // The renderer's case: straight to the leaf, without the traversal's set-up.
-            if let Some(root) = known
-                && self.leaf_region(iu, iv).contains(root.u, root.v)
-                && self.crossed_once(frame, iu, iv)
-                && !self.creases_possible(root)
+            if (known.is_some() || leaving.is_some())
+                && self.holds_only(frame, iu, iv, known, leaving)
             {
                 return None;
             }
             return self.leaf(frame, iu, iv, any_hit, work);
         }
         self.traverse_from(frame, (level, iu, iv), any_hit, work)
+    }
+
+    /// Whether leaf (iu, iv) can hold no root but `known` or the crossing at `leaving` (see
+    /// [`Self::intersect_sub_patch_after`]).
+    fn holds_only(
+        &self,
+        frame: &RayFrame,
+        iu: u32,
+        iv: u32,
+        known: Option<&newton::NewtonRoot>,
+        leaving: Option<&LeavingPoint>,
+    ) -> bool {
+        let region = self.leaf_region(iu, iv);
+        let holds_known = known.is_some_and(|root| {
+            region.contains(root.u, root.v) && !self.creases_possible(root.cos_incidence)
+        });
+        let holds_leaving = leaving.is_some_and(|p| {
+            region.contains(p.u - LEAVING_MARGIN, p.v - LEAVING_MARGIN)
+                && region.contains(p.u + LEAVING_MARGIN, p.v + LEAVING_MARGIN)
+                && !self.creases_possible(p.cos_incidence)
+        });
+        (holds_known || holds_leaving) && self.crossed_once(frame, iu, iv)
     }
 
     /// The root on leaf (iu, iv) ([`Self::leaf_start`], then [`Self::leaf_root`]), counted
@@ -1236,6 +1281,7 @@ mod tests {
                         level,
                         k,
                         best.as_ref(),
+                        None,
                         false,
                         &mut skipping,
                     ) {
@@ -1256,6 +1302,86 @@ mod tests {
         // Measured: 5 212 against 6 017 evaluations of S; at least 5 % fewer.
         assert!(
             20 * skipping.newton_iterations < 19 * plain.newton_iterations,
+            "{} vs {}",
+            skipping.newton_iterations,
+            plain.newton_iterations
+        );
+    }
+
+    /// Rays leaving the teapot's patches from their hits (origin offset by twice the hit's
+    /// error bound along the normal, to the side they go, in random directions) find, with
+    /// the point they leave given as `leaving`, the same closest root over the patch's
+    /// sub-patches as without it (on concave parts they hit the patch again), and take far
+    /// fewer evaluations of S: Newton no longer rediscovers the origin.
+    #[test]
+    fn leaving_points_skip_leaves_without_changing_the_closest_root() {
+        let teapot = crate::test_util::load_asset("teapot");
+        let bounds = crate::test_util::model_bounds(&teapot);
+        let rays = crate::test_util::random_rays(&bounds, 1500, 17);
+        let mut rng = crate::test_util::Rng::new(29);
+        let (mut plain, mut skipping) = (Work::default(), Work::default());
+        let (mut leaving_rays, mut rehits) = (0, 0);
+        for patch in &teapot {
+            let s = SubdivisionIntersector::new(patch, DEFAULT_TOLERANCE);
+            let level = s.depth();
+            for ray in &rays {
+                let frame = RayFrame::new(ray).unwrap();
+                let Some(root) = closest_over_sub_patches(&s, &frame, level, &mut Work::default())
+                else {
+                    continue;
+                };
+                let hit = s.hit_from_root(&root);
+                let side = if hit.normal.dot(ray.dir) < 0.0 {
+                    hit.normal
+                } else {
+                    -hit.normal
+                };
+                let w = (side + 0.9 * rng.unit_vector()).normalize();
+                if w.dot(side) < 0.05 {
+                    continue;
+                }
+                let origin = hit.point + 2.0 * hit.error.dot(side.abs()) * side;
+                let out = RayFrame::new(&Ray::new(origin, w)).unwrap();
+                let point = LeavingPoint {
+                    u: hit.u,
+                    v: hit.v,
+                    cos_incidence: hit.normal.dot(w),
+                };
+                let expected = closest_over_sub_patches(&s, &out, level, &mut plain);
+                let mut best: Option<newton::NewtonRoot> = None;
+                for k in 0..s.sub_patch_count(level) {
+                    let f = out.with_t_max(best.map_or(out.t_max, |b| b.t));
+                    if let Some(r) = s.intersect_sub_patch_after(
+                        &f,
+                        level,
+                        k,
+                        None,
+                        Some(&point),
+                        false,
+                        &mut skipping,
+                    ) {
+                        best = Some(r);
+                    }
+                }
+                match (expected, best) {
+                    (None, None) => {}
+                    (Some(a), Some(b)) => {
+                        assert!((a.t - b.t).abs() <= 1e-9 * (1.0 + a.t), "{a:?} vs {b:?}");
+                        rehits += 1;
+                    }
+                    _ => panic!("{expected:?} vs {best:?} leaving {point:?}"),
+                }
+                leaving_rays += 1;
+            }
+        }
+        assert!(
+            leaving_rays > 1500 && rehits > 30,
+            "{leaving_rays} rays, {rehits} hits"
+        );
+        // Measured: 1 931 rays, 57 hitting the patch again; 984 against 7 920 evaluations of
+        // S. At most half as many.
+        assert!(
+            2 * skipping.newton_iterations < plain.newton_iterations,
             "{} vs {}",
             skipping.newton_iterations,
             plain.newton_iterations
