@@ -1179,6 +1179,29 @@ mod tests {
         best
     }
 
+    /// [`closest_over_sub_patches`] through `intersect_sub_patch_after`: with the closest
+    /// root so far as its known root where `skip_known`, and with `leaving`.
+    fn closest_skipping(
+        s: &SubdivisionIntersector,
+        frame: &RayFrame,
+        level: u32,
+        skip_known: bool,
+        leaving: Option<&LeavingPoint>,
+        work: &mut Work,
+    ) -> Option<newton::NewtonRoot> {
+        let mut best: Option<newton::NewtonRoot> = None;
+        for k in 0..s.sub_patch_count(level) {
+            let f = frame.with_t_max(best.map_or(frame.t_max, |b| b.t));
+            let known = best.as_ref().filter(|_| skip_known);
+            if let Some(root) =
+                s.intersect_sub_patch_after(&f, level, k, known, leaving, false, work)
+            {
+                best = Some(root);
+            }
+        }
+        best
+    }
+
     /// Every level of sub-patches is a valid cut of the tree (the renderer picks one by scene
     /// size): on the teapot's patches, random rays find the same root over the sub-patches of
     /// each level as through the whole quadtree, to the tolerance, and inside the closed
@@ -1273,21 +1296,7 @@ mod tests {
             for ray in &rays {
                 let frame = RayFrame::new(ray).unwrap();
                 let expected = closest_over_sub_patches(&s, &frame, level, &mut plain);
-                let mut best: Option<newton::NewtonRoot> = None;
-                for k in 0..s.sub_patch_count(level) {
-                    let f = frame.with_t_max(best.map_or(frame.t_max, |b| b.t));
-                    if let Some(root) = s.intersect_sub_patch_after(
-                        &f,
-                        level,
-                        k,
-                        best.as_ref(),
-                        None,
-                        false,
-                        &mut skipping,
-                    ) {
-                        best = Some(root);
-                    }
-                }
+                let best = closest_skipping(&s, &frame, level, true, None, &mut skipping);
                 match (expected, best) {
                     (None, None) => {}
                     (Some(a), Some(b)) => {
@@ -1348,21 +1357,7 @@ mod tests {
                     cos_incidence: hit.normal.dot(w),
                 };
                 let expected = closest_over_sub_patches(&s, &out, level, &mut plain);
-                let mut best: Option<newton::NewtonRoot> = None;
-                for k in 0..s.sub_patch_count(level) {
-                    let f = out.with_t_max(best.map_or(out.t_max, |b| b.t));
-                    if let Some(r) = s.intersect_sub_patch_after(
-                        &f,
-                        level,
-                        k,
-                        None,
-                        Some(&point),
-                        false,
-                        &mut skipping,
-                    ) {
-                        best = Some(r);
-                    }
-                }
+                let best = closest_skipping(&s, &out, level, false, Some(&point), &mut skipping);
                 match (expected, best) {
                     (None, None) => {}
                     (Some(a), Some(b)) => {
