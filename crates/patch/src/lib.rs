@@ -37,10 +37,10 @@ pub use curve::{
 };
 pub use ffd::{Axis, BezierVolume, deviation_bound, max_deviation};
 pub use intersect::clipping::ClippingIntersector;
-pub use intersect::subdivision::{LeavingPoint, SubdivisionIntersector};
+pub use intersect::subdivision::SubdivisionIntersector;
 pub use intersect::tessellation::TessellatedIntersector;
 pub use intersect::triangle::{TriangleHit, WatertightRay, intersect_triangle};
-pub use intersect::{DEFAULT_TOLERANCE, PatchHit, PatchIntersector, Ray, Work};
+pub use intersect::{DEFAULT_TOLERANCE, LeavingPoint, PatchHit, PatchIntersector, Ray, Work};
 pub use parameterization::Parameterization;
 pub use patch::{BezierPatch, MAX_DEGREE, MAX_SUBDIVISION_DEPTH, PatchDerivatives, PatchPoint};
 pub use tessellate::{MAX_TESSELLATION_SEGMENTS, Mesh, tessellate_adaptive, tessellate_uniform};

@@ -102,15 +102,26 @@ pub struct SurfaceHit {
     pub source: Option<HitSource>,
 }
 
-/// A hit's place among an accelerator's primitives: the subdivision method's patch (an
+/// A hit's place among an accelerator's primitives: an exact method's patch or piece (an
 /// index into its patch set) and the parameters there, in f32 (their rounding, ≤ 6e-8, is
-/// far inside the leaves' margin for them: `LEAVING_MARGIN`, 1e-6). Opaque: only the
+/// far inside the margin for them: `LeavingPoint::MARGIN`, 1e-6). Opaque: only the
 /// accelerator that made the hit reads it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HitSource {
     patch: u32,
     u: f32,
     v: f32,
+}
+
+impl HitSource {
+    /// The source of hit `h` on patch (or piece) `patch` of a patch set.
+    fn new(patch: usize, h: &PatchHit) -> Self {
+        Self {
+            patch: patch as u32,
+            u: h.u as f32,
+            v: h.v as f32,
+        }
+    }
 }
 
 /// Which patch a primitive belongs to.
@@ -216,7 +227,7 @@ struct SubPatchSet {
     sub_patches: Vec<(u32, u32)>,
 }
 
-/// The surface point a secondary ray leaves, on the subdivision method's patch `patch`.
+/// The surface point a secondary ray leaves, on an exact method's patch (or piece) `patch`.
 #[derive(Clone, Copy, Debug)]
 struct Leaving {
     patch: u32,
@@ -225,7 +236,7 @@ struct Leaving {
 
 impl Leaving {
     /// The point `ray` leaves, if it was spawned from `from`, a hit of this accelerator's
-    /// subdivision patches.
+    /// exact-method patches.
     fn of(ray: &Ray, from: &SurfaceHit) -> Option<Self> {
         let source = from.source?;
         Some(Self {
@@ -302,11 +313,7 @@ impl ExactPrimitives for SubPatchSet {
     fn surface_hit(&self, (patch, root): Self::Found) -> SurfaceHit {
         let h = self.patches.intersectors[patch].hit_from_root(&root);
         SurfaceHit {
-            source: Some(HitSource {
-                patch: patch as u32,
-                u: h.u as f32,
-                v: h.v as f32,
-            }),
+            source: Some(HitSource::new(patch, &h)),
             ..self.patches.surface_hit(patch, h)
         }
     }
@@ -322,11 +329,15 @@ impl ExactPrimitives for PatchSet<ClippingIntersector> {
         slot: usize,
         frame: &RayFrame,
         _best: Option<&Self::Found>,
-        _leaving: Option<&Leaving>,
+        leaving: Option<&Leaving>,
         any_hit: bool,
         work: &mut Work,
     ) -> Option<Self::Found> {
-        let h = self.intersectors[slot].intersect_in_frame(frame, any_hit, work)?;
+        let leaving = leaving
+            .filter(|l| l.patch as usize == slot)
+            .map(|l| &l.point);
+        let h =
+            self.intersectors[slot].intersect_in_frame_leaving(frame, leaving, any_hit, work)?;
         Some((slot, h))
     }
 
@@ -335,7 +346,10 @@ impl ExactPrimitives for PatchSet<ClippingIntersector> {
     }
 
     fn surface_hit(&self, (slot, h): Self::Found) -> SurfaceHit {
-        PatchSet::surface_hit(self, slot, h)
+        SurfaceHit {
+            source: Some(HitSource::new(slot, &h)),
+            ..PatchSet::surface_hit(self, slot, h)
+        }
     }
 }
 
@@ -931,9 +945,10 @@ impl Accel {
 
     /// [`Self::intersect`] for a ray spawned from `from`, one of this accelerator's hits, by
     /// `integrator::spawn_ray` (its origin offset from `from.point` by the hit's error bound
-    /// to the side the ray goes). The subdivision method skips the sub-patches that can only
-    /// hold the point the ray leaves (see `SubdivisionIntersector::intersect_sub_patch_after`):
-    /// the same hits, with 35 % fewer evaluations of S on the default scene (`--quick`).
+    /// to the side the ray goes). The exact methods skip the sub-patches and pieces that can
+    /// only hold the point the ray leaves (see `SubdivisionIntersector::intersect_sub_patch_after`
+    /// and `ClippingIntersector::intersect_in_frame_leaving`): the same hits, with 35 % fewer
+    /// evaluations of S for subdivision on the default scene (`--quick`).
     #[inline(never)]
     pub fn intersect_from(
         &self,
@@ -941,22 +956,26 @@ impl Accel {
         from: &SurfaceHit,
         work: &mut Work,
     ) -> Option<SurfaceHit> {
+        let leaving = Leaving::of(ray, from);
         match &self.primitives {
             Primitives::Subdivision(set) => {
-                Self::intersect_exact(&self.bvh, set, ray, Leaving::of(ray, from).as_ref(), work)
+                Self::intersect_exact(&self.bvh, set, ray, leaving.as_ref(), work)
             }
-            _ => self.intersect(ray, work),
+            Primitives::Clipping(set) => {
+                Self::intersect_exact(&self.bvh, set, ray, leaving.as_ref(), work)
+            }
+            Primitives::Triangles(_) => self.intersect(ray, work),
         }
     }
 
     /// [`Self::intersect_p`] for a ray spawned from `from`, as [`Self::intersect_from`].
     #[inline(never)]
     pub fn intersect_p_from(&self, ray: &Ray, from: &SurfaceHit, work: &mut Work) -> bool {
+        let leaving = Leaving::of(ray, from);
         match &self.primitives {
-            Primitives::Subdivision(set) => {
-                self.hits_exact(set, ray, Leaving::of(ray, from).as_ref(), work)
-            }
-            _ => self.intersect_p(ray, work),
+            Primitives::Subdivision(set) => self.hits_exact(set, ray, leaving.as_ref(), work),
+            Primitives::Clipping(set) => self.hits_exact(set, ray, leaving.as_ref(), work),
+            Primitives::Triangles(_) => self.intersect_p(ray, work),
         }
     }
 

@@ -66,6 +66,7 @@ use std::cell::RefCell;
 
 use glam::{DVec2, DVec3};
 
+use super::LeavingPoint;
 use super::newton::{self, NewtonRoot, NewtonTolerance, ParamRegion, RayFrame};
 use crate::{Aabb, BezierPatch, PatchHit, PatchIntersector, Ray, Work, gamma};
 
@@ -493,10 +494,25 @@ impl ClippingIntersector {
         any_hit: bool,
         work: &mut Work,
     ) -> Option<PatchHit> {
+        self.intersect_in_frame_leaving(frame, None, any_hit, work)
+    }
+
+    /// [`Self::intersect_in_frame`] for a ray `leaving` a point of this patch: where the
+    /// cone test proves that the ray's line crosses the patch at most once and the point lies
+    /// in it (the ray not near tangent there: |cos θ| ≥ [`MIN_EXCLUSION_COS`]), that crossing
+    /// is the one just behind the ray's origin, and the patch holds no root in the interval:
+    /// no projection of the net and no Newton (which would converge there and reject it).
+    pub fn intersect_in_frame_leaving(
+        &self,
+        frame: &RayFrame,
+        leaving: Option<&LeavingPoint>,
+        any_hit: bool,
+        work: &mut Work,
+    ) -> Option<PatchHit> {
         if !(self.diagonal > 0.0 && self.diagonal.is_finite()) {
             return None;
         }
-        let handed_over = match self.pretest(frame, work) {
+        let handed_over = match self.pretest(frame, leaving, work) {
             Pretested::Miss => return None,
             Pretested::Hit(root) => {
                 return Some(newton::hit_from_root(&self.patch, &self.tolerance, &root));
@@ -532,7 +548,12 @@ impl ClippingIntersector {
     /// [`Pretest`]): a miss outside the corners' grown box, and, where the cone test proves a
     /// single root, the early handover of the whole patch to Newton, as
     /// [`Self::search_in`] would make it (the same start from the same projected corners).
-    fn pretest(&self, frame: &RayFrame, work: &mut Work) -> Pretested {
+    fn pretest(
+        &self,
+        frame: &RayFrame,
+        leaving: Option<&LeavingPoint>,
+        work: &mut Work,
+    ) -> Pretested {
         let points = self.patch.points();
         let (m, n) = (self.patch.degree_u(), self.patch.degree_v());
         let w = m + 1;
@@ -563,6 +584,13 @@ impl ClippingIntersector {
         }
         if !self.pretest.single_root(frame) {
             return Pretested::Clip { handed_over: false };
+        }
+        if leaving.is_some_and(|p| {
+            p.lies_in(&ParamRegion::around(0.0, 1.0, 0.0, 1.0, 0.0))
+                && p.cos_incidence.abs() >= MIN_EXCLUSION_COS
+        }) {
+            work.nodes_visited += 1;
+            return Pretested::Miss;
         }
         let Some(start) = affine_root(corners.map(DVec3::truncate)) else {
             return Pretested::Clip { handed_over: true };
@@ -1762,7 +1790,7 @@ mod tests {
                     let counted = (k == 0 && transversal) as u32;
                     let frame = RayFrame::new(&ray).unwrap();
                     let mut work = Work::default();
-                    match clip.pretest(&frame, &mut work) {
+                    match clip.pretest(&frame, None, &mut work) {
                         Pretested::Miss => panic!("{ray:?} through S({u}, {v}) rejected"),
                         Pretested::Hit(root) => {
                             hits += counted;
@@ -1811,7 +1839,7 @@ mod tests {
                 // The search's first step rejects by the box of the whole projected net.
                 let by_net_box =
                     found.is_none() && work.clip_iterations + work.newton_iterations == 0;
-                let pretested = clip.pretest(&frame, &mut work);
+                let pretested = clip.pretest(&frame, None, &mut work);
                 if matches!(pretested, Pretested::Miss) {
                     rejected += 1;
                     assert!(found.is_none(), "{ray:?} rejected, but {found:?}");
@@ -1895,6 +1923,64 @@ mod tests {
         assert!(
             clips[0] + clips[1] <= tested as u64 && most <= 2,
             "{clips:?}, {most}"
+        );
+    }
+
+    /// Rays leaving a piece of a cap (a 64th, as the renderer cuts patches) from their
+    /// hits, told the point they leave, need no Newton where the piece's cone test holds
+    /// (nearly always for a piece this small) and find what they find without it: nothing,
+    /// the piece being convex toward them.
+    #[test]
+    fn leaving_rays_skip_their_own_piece() {
+        let cap = BezierPatch::from_fn(3, 3, |i, j| {
+            let (x, y) = (j as f64 / 3.0, i as f64 / 3.0);
+            DVec3::new(x, y, 1.0 - (x * x + 2.0 * y * y) / 2.0 + 0.3 * x * y)
+        });
+        let mut pieces = vec![cap];
+        for level in 0..3 {
+            pieces = BezierPatch::halve_grid(&pieces, 1 << level);
+        }
+        let mut rng = Rng(21);
+        let (mut tested, mut told_newton, mut plain_newton, mut skipped) = (0, 0, 0, 0);
+        for piece in &pieces {
+            let clip = ClippingIntersector::new(piece, DEFAULT_TOLERANCE);
+            for _ in 0..10 {
+                let target = piece.eval(rng.range(0.05, 0.95), rng.range(0.05, 0.95));
+                let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
+                let inward = Ray::new(target + 2.0 * (DVec3::Z + tilt), -(DVec3::Z + tilt));
+                let Some(hit) = clip.intersect(&inward, &mut Work::default()) else {
+                    continue;
+                };
+                let side = if hit.normal.dot(inward.dir) < 0.0 {
+                    hit.normal
+                } else {
+                    -hit.normal
+                };
+                let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
+                let leaving = Ray::new(hit.point + hit.error.dot(side.abs()) * side, side + tilt);
+                let frame = RayFrame::new(&leaving).unwrap();
+                let point = LeavingPoint {
+                    u: hit.u,
+                    v: hit.v,
+                    cos_incidence: hit.normal.dot(leaving.dir) / leaving.dir.length(),
+                };
+                let (mut told, mut plain) = (Work::default(), Work::default());
+                let with = clip.intersect_in_frame_leaving(&frame, Some(&point), false, &mut told);
+                let without = clip.intersect_in_frame(&frame, false, &mut plain);
+                assert_eq!(with, without, "{leaving:?}");
+                assert!(with.is_none(), "{leaving:?}");
+                told_newton += told.newton_iterations;
+                plain_newton += plain.newton_iterations;
+                skipped += u32::from(told.newton_iterations == 0);
+                tested += 1;
+            }
+        }
+        // Measured: all 640 skip, 0 against 2 131 evaluations of S.
+        assert!(tested > 500, "only {tested} hits");
+        assert!(10 * skipped >= 9 * tested, "{skipped} of {tested}");
+        assert!(
+            10 * told_newton < plain_newton,
+            "{told_newton} vs {plain_newton}"
         );
     }
 

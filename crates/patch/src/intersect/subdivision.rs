@@ -31,6 +31,7 @@
 
 use glam::{DVec2, DVec3};
 
+use super::LeavingPoint;
 use super::newton::{self, NewtonTolerance, ParamRegion, RayFrame};
 use crate::{Aabb, BezierPatch, PatchHit, PatchIntersector, Ray, Work};
 
@@ -79,25 +80,6 @@ const MISS_PROOF_LEVELS: u32 = 4;
 /// more steps pay: rays from inside the closed blob of the accuracy battery, 4.72 / 3.75 /
 /// 3.57 evaluations per ray.
 const BILINEAR_START_STEPS: usize = 1;
-
-/// How far inside a leaf's Newton region (in parameter) the point a ray leaves must lie for
-/// the leaf to be skipped (`intersect_sub_patch_after`): the ray crosses the surface within
-/// its origin's offset and the hit's error of that point, ~1e-8 of the patch's parameter
-/// range for tangents of 1 % of the patch size, and callers may round the point's
-/// parameters to f32 (≤ 6e-8); over ten times both.
-const LEAVING_MARGIN: f64 = 1e-6;
-
-/// A point of a patch that a ray leaves (its origin offset from there by the hit's error
-/// bound, to the side the ray goes): the ray's line crosses the surface there, behind the
-/// origin. For [`SubdivisionIntersector::intersect_sub_patch_after`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LeavingPoint {
-    /// The patch's parameters of the point.
-    pub u: f64,
-    pub v: f64,
-    /// cos θ between the ray's direction and the normal there.
-    pub cos_incidence: f64,
-}
 
 const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 1;
 
@@ -783,11 +765,8 @@ impl SubdivisionIntersector {
         let holds_known = known.is_some_and(|root| {
             region.contains(root.u, root.v) && !self.creases_possible(root.cos_incidence)
         });
-        let holds_leaving = leaving.is_some_and(|p| {
-            region.contains(p.u - LEAVING_MARGIN, p.v - LEAVING_MARGIN)
-                && region.contains(p.u + LEAVING_MARGIN, p.v + LEAVING_MARGIN)
-                && !self.creases_possible(p.cos_incidence)
-        });
+        let holds_leaving =
+            leaving.is_some_and(|p| p.lies_in(&region) && !self.creases_possible(p.cos_incidence));
         (holds_known || holds_leaving) && self.crossed_once(frame, iu, iv)
     }
 
