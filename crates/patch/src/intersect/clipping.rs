@@ -1876,6 +1876,30 @@ mod tests {
         assert!(!single_root(&net, 3, 3, 0.0));
     }
 
+    /// A ray from above (tilted at random) through `target`, its hit on `clip`, and a ray
+    /// leaving that hit as the renderer spawns one: from the hit point offset by its error
+    /// bound along the normal to the side the first ray came from (pbrt's offset), in a
+    /// direction tilted at random away from the surface.
+    fn hit_and_leaving_ray(
+        clip: &ClippingIntersector,
+        target: DVec3,
+        rng: &mut Rng,
+    ) -> Option<(Ray, PatchHit, Ray)> {
+        let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
+        let origin = target + 2.0 * (DVec3::Z + tilt);
+        let inward = Ray::new(origin, target - origin);
+        let hit = clip.intersect(&inward, &mut Work::default())?;
+        let side = if hit.normal.dot(inward.dir) < 0.0 {
+            hit.normal
+        } else {
+            -hit.normal
+        };
+        let offset = hit.error.dot(side.abs()) * side;
+        let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
+        let leaving = Ray::new(hit.point + offset, side + tilt);
+        Some((inward, hit, leaving))
+    }
+
     /// Rays leaving a cap from their hits (offset by the hit's error bound along the normal,
     /// as the renderer spawns them) into the outer half-space, and rays whose hit lies
     /// beyond their t_max, meet nothing and need hardly any clip: a region's single root
@@ -1892,21 +1916,9 @@ mod tests {
         let (mut clips, mut most) = ([0u64; 2], 0);
         for _ in 0..300 {
             let target = patch.eval(rng.range(0.05, 0.95), rng.range(0.05, 0.95));
-            let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
-            let origin = target + 2.0 * (DVec3::Z + tilt);
-            let inward = Ray::new(origin, target - origin);
-            let Some(hit) = clip.intersect(&inward, &mut Work::default()) else {
+            let Some((inward, hit, leaving)) = hit_and_leaving_ray(&clip, target, &mut rng) else {
                 continue;
             };
-            // The side the ray came from, and pbrt's offset of a spawned ray's origin.
-            let side = if hit.normal.dot(inward.dir) < 0.0 {
-                hit.normal
-            } else {
-                -hit.normal
-            };
-            let offset = hit.error.dot(side.abs()) * side;
-            let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
-            let leaving = Ray::new(hit.point + offset, side + tilt);
             let short = inward.with_interval(0.0, 0.5 * hit.t);
             for (k, ray) in [leaving, short].into_iter().enumerate() {
                 let mut work = Work::default();
@@ -1946,18 +1958,9 @@ mod tests {
             let clip = ClippingIntersector::new(piece, DEFAULT_TOLERANCE);
             for _ in 0..10 {
                 let target = piece.eval(rng.range(0.05, 0.95), rng.range(0.05, 0.95));
-                let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
-                let inward = Ray::new(target + 2.0 * (DVec3::Z + tilt), -(DVec3::Z + tilt));
-                let Some(hit) = clip.intersect(&inward, &mut Work::default()) else {
+                let Some((_, hit, leaving)) = hit_and_leaving_ray(&clip, target, &mut rng) else {
                     continue;
                 };
-                let side = if hit.normal.dot(inward.dir) < 0.0 {
-                    hit.normal
-                } else {
-                    -hit.normal
-                };
-                let tilt = DVec3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), 0.0);
-                let leaving = Ray::new(hit.point + hit.error.dot(side.abs()) * side, side + tilt);
                 let frame = RayFrame::new(&leaving).unwrap();
                 let point = LeavingPoint {
                     u: hit.u,
