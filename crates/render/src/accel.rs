@@ -235,6 +235,12 @@ struct Leaving {
 }
 
 impl Leaving {
+    /// The point, if it lies on patch (or piece) `patch` of the patch set.
+    #[inline]
+    fn on(&self, patch: usize) -> Option<&LeavingPoint> {
+        (self.patch as usize == patch).then_some(&self.point)
+    }
+
     /// The point `ray` leaves, if it was spawned from `from`, a hit of this accelerator's
     /// exact-method patches.
     fn of(ray: &Ray, from: &SurfaceHit) -> Option<Self> {
@@ -300,7 +306,7 @@ impl ExactPrimitives for SubPatchSet {
         let (patch, k) = self.sub_patches[slot];
         let intersector = &self.patches.intersectors[patch as usize];
         let known = best.filter(|b| b.0 == patch as usize).map(|b| &b.1);
-        let leaving = leaving.filter(|l| l.patch == patch).map(|l| &l.point);
+        let leaving = leaving.and_then(|l| l.on(patch as usize));
         let root = intersector
             .intersect_sub_patch_after(frame, self.level, k, known, leaving, any_hit, work)?;
         Some((patch as usize, root))
@@ -333,9 +339,7 @@ impl ExactPrimitives for PatchSet<ClippingIntersector> {
         any_hit: bool,
         work: &mut Work,
     ) -> Option<Self::Found> {
-        let leaving = leaving
-            .filter(|l| l.patch as usize == slot)
-            .map(|l| &l.point);
+        let leaving = leaving.and_then(|l| l.on(slot));
         let h =
             self.intersectors[slot].intersect_in_frame_leaving(frame, leaving, any_hit, work)?;
         Some((slot, h))

@@ -586,8 +586,7 @@ impl ClippingIntersector {
             return Pretested::Clip { handed_over: false };
         }
         if leaving.is_some_and(|p| {
-            p.lies_in(&ParamRegion::around(0.0, 1.0, 0.0, 1.0, 0.0))
-                && p.cos_incidence.abs() >= MIN_EXCLUSION_COS
+            p.lies_in(&ParamRegion::UNIT) && p.cos_incidence.abs() >= MIN_EXCLUSION_COS
         }) {
             work.nodes_visited += 1;
             return Pretested::Miss;

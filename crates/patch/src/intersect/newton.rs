@@ -62,6 +62,14 @@ impl ParamRegion {
         v_max: 1.5,
     };
 
+    /// [0, 1]²: the patch itself.
+    pub const UNIT: ParamRegion = ParamRegion {
+        u_min: 0.0,
+        u_max: 1.0,
+        v_min: 0.0,
+        v_max: 1.0,
+    };
+
     /// `[u0, u1] × [v0, v1]` grown by `margin` times its size on every side.
     pub fn around(u0: f64, u1: f64, v0: f64, v1: f64, margin: f64) -> Self {
         let (du, dv) = (margin * (u1 - u0), margin * (v1 - v0));
