@@ -32,7 +32,7 @@ use rayon::prelude::*;
 
 use crate::scene::Object;
 use crate::triangle4::{LANES, LaneHit, Triangle4, WatertightRay4};
-use crate::wide_bvh::{BoxRay, Visit, WideBvh};
+use crate::wide_bvh::{BoxPacket, BoxRay, MAX_PACKET, Visit, WideBvh};
 
 /// How rays meet patches.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -573,6 +573,71 @@ fn reorder<T: Clone>(items: &[T], order: &[u32]) -> Vec<T> {
     order.iter().map(|&k| items[k as usize].clone()).collect()
 }
 
+/// The f32 ray of a closest-hit search on triangles, prepared at the first leaf it reaches
+/// (as the exact methods' frame, [`LazyFrame`]): 114 instructions per ray, 1 402 → 1 344.
+type LazyTriangleRay = Option<Option<WatertightRay4>>;
+
+/// Tests quad `slot` for a hit of `ray` with f32 t ≤ `t_max`, the traversal's interval end:
+/// the ray's t_max rounded up (the f64 t of the hit record is kept within the ray's
+/// interval), then the nearest hit's f32 t. A hit as near as `best` replaces it only from
+/// a lower slot, so that the answer does not depend on the order the leaves come in (a
+/// packet's order is not the ray's own).
+#[inline(always)]
+fn visit_quad(
+    set: &TriangleSet,
+    ray: &Ray,
+    (prepared, best): (&mut LazyTriangleRay, &mut Option<(usize, LaneHit)>),
+    slot: usize,
+    t_max: f32,
+    work: &mut Work,
+) -> Visit {
+    let Some(wt) = prepared.get_or_insert_with(|| WatertightRay4::new(ray)) else {
+        return Visit::Miss;
+    };
+    let quad = &set.quads[slot];
+    work.triangles_tested += quad.count() as u64;
+    match wt.nearest(quad, t_max) {
+        Some(h) if h.t < t_max || best.is_none_or(|(s, _)| slot < s) => {
+            *best = Some((slot, h));
+            Visit::Hit(h.t)
+        }
+        _ => Visit::Miss,
+    }
+}
+
+/// The ray's frame of a closest-hit search on an exact method's primitives, made when the
+/// traversal first reaches a leaf: on the teapot's bench view 71 % of the camera rays reach
+/// none (73 % miss the teapot), and the frame was 136 of the subdivision method's 2 323
+/// instructions per ray.
+type LazyFrame = Option<Option<RayFrame>>;
+
+/// Tests primitive `slot` for a root of `ray` with t ≤ `t_max` (the ray's, then the nearest
+/// root's), lowering `t_max` to a root found.
+#[inline(always)]
+fn visit_exact<P: ExactPrimitives>(
+    set: &P,
+    ray: &Ray,
+    (frame, best, t_max): (&mut LazyFrame, &mut Option<P::Found>, &mut f64),
+    slot: usize,
+    leaving: Option<&Leaving>,
+    work: &mut Work,
+) -> Visit {
+    let Some(frame) = frame.get_or_insert_with(|| RayFrame::new(ray)) else {
+        return Visit::Miss;
+    };
+    // In place: a copy of the frame per leaf was a `memcpy` call.
+    frame.t_max = *t_max;
+    match set.find(slot, frame, best.as_ref(), leaving, false, work) {
+        // The intersectors honour [t_min, t_max]; the traversal does not know t_min.
+        Some(found) if P::t(&found) >= ray.t_min && P::t(&found) <= *t_max => {
+            *t_max = P::t(&found);
+            *best = Some(found);
+            Visit::Hit(round_up_f32(*t_max))
+        }
+        _ => Visit::Miss,
+    }
+}
+
 impl Accel {
     /// Prepares every patch of `objects` for `options.method` and builds the BVH over them.
     /// `reach` bounds the magnitude of every ray origin (the camera position included).
@@ -862,28 +927,15 @@ impl Accel {
             Primitives::Clipping(set) => Self::intersect_exact(&self.bvh, set, ray, None, work),
             Primitives::Triangles(set) => {
                 let (box_ray, box_t_max) = Self::box_ray(ray)?;
-                // Prepared at the first leaf, as the exact methods' frame
-                // ([`Accel::intersect_exact`]): 114 instructions per ray, 1 402 → 1 344.
-                let mut wt = None;
-                let mut best: Option<(usize, LaneHit)> = None;
-                // The f32 test's interval ends at the ray's t_max rounded up (the f64 t of
-                // the hit record is kept within the ray's interval), then at the nearest
-                // hit's f32 t.
+                let (mut prepared, mut best) = (None, None);
                 let mut t_max = box_t_max;
                 self.bvh.traverse(&box_ray, box_t_max, |slot| {
-                    let Some(wt) = wt.get_or_insert_with(|| WatertightRay4::new(ray)) else {
-                        return Visit::Miss;
-                    };
-                    let quad = &set.quads[slot];
-                    work.triangles_tested += quad.count() as u64;
-                    match wt.nearest(quad, t_max) {
-                        Some(h) => {
-                            t_max = h.t;
-                            best = Some((slot, h));
-                            Visit::Hit(h.t)
-                        }
-                        None => Visit::Miss,
+                    let search = (&mut prepared, &mut best);
+                    let visit = visit_quad(set, ray, search, slot, t_max, work);
+                    if let Visit::Hit(t) = visit {
+                        t_max = t;
                     }
+                    visit
                 });
                 let (slot, h) = best?;
                 Some(set.surface_hit(slot, h, ray))
@@ -891,11 +943,74 @@ impl Accel {
         }
     }
 
-    /// The closest hit on the primitives of an exact method.
+    /// [`Self::intersect`] for a packet of up to [`MAX_PACKET`] coherent rays (camera
+    /// rays of a block of pixels) in one BVH traversal ([`WideBvh::traverse_packet`]):
+    /// `found(r, hit, work)` is called for every ray r in order, after the traversal, with
+    /// its hit and work. The hits are those of
+    /// [`Self::intersect`] for tessellation, bit for bit (equal t is decided by slot, not by
+    /// the order leaves come in); for the exact methods they are the same roots within the
+    /// intersectors' tolerance, as a root found near a leaf's edge may be found by its
+    /// neighbour instead, and the same hit or miss.
     ///
-    /// The ray's frame is made when the traversal first reaches a leaf: on the teapot's
-    /// bench view 71 % of the camera rays reach none (73 % miss the teapot), and the frame
-    /// was 136 of the subdivision method's 2 323 instructions per ray.
+    /// # Panics
+    /// If there are more than [`MAX_PACKET`] rays.
+    #[inline(always)]
+    pub fn intersect_packet(
+        &self,
+        rays: &[Ray],
+        mut found: impl FnMut(usize, Option<&SurfaceHit>, &Work),
+    ) {
+        assert!(rays.len() <= MAX_PACKET, "{} rays in a packet", rays.len());
+        let mut packet = BoxPacket::new(rays.iter().map(Self::box_ray));
+        let mut works = [Work::default(); MAX_PACKET];
+        match &self.primitives {
+            Primitives::Subdivision(set) => {
+                Self::intersect_exact_packet(&self.bvh, set, rays, &mut packet, &mut works, found)
+            }
+            Primitives::Clipping(set) => {
+                Self::intersect_exact_packet(&self.bvh, set, rays, &mut packet, &mut works, found)
+            }
+            Primitives::Triangles(set) => {
+                let mut prepared: [LazyTriangleRay; MAX_PACKET] = [None; MAX_PACKET];
+                let mut best = [None; MAX_PACKET];
+                self.bvh.traverse_packet(&mut packet, |slot, r, t_max| {
+                    let search = (&mut prepared[r], &mut best[r]);
+                    visit_quad(set, &rays[r], search, slot, t_max, &mut works[r])
+                });
+                for (r, ray) in rays.iter().enumerate() {
+                    let hit = best[r].map(|(slot, h)| set.surface_hit(slot, h, ray));
+                    found(r, hit.as_ref(), &works[r]);
+                }
+            }
+        }
+    }
+
+    /// [`Self::intersect_packet`] on the primitives of an exact method.
+    fn intersect_exact_packet<P: ExactPrimitives>(
+        bvh: &WideBvh,
+        set: &P,
+        rays: &[Ray],
+        packet: &mut BoxPacket,
+        works: &mut [Work; MAX_PACKET],
+        mut found: impl FnMut(usize, Option<&SurfaceHit>, &Work),
+    ) {
+        let mut frames: [LazyFrame; MAX_PACKET] = [None; MAX_PACKET];
+        let mut best = [None; MAX_PACKET];
+        let mut t_max = [0.0; MAX_PACKET];
+        for (t_max, ray) in t_max.iter_mut().zip(rays) {
+            *t_max = ray.t_max;
+        }
+        bvh.traverse_packet(packet, |slot, r, _| {
+            let search = (&mut frames[r], &mut best[r], &mut t_max[r]);
+            visit_exact(set, &rays[r], search, slot, None, &mut works[r])
+        });
+        for r in 0..rays.len() {
+            let hit = best[r].map(|root| set.surface_hit(root));
+            found(r, hit.as_ref(), &works[r]);
+        }
+    }
+
+    /// The closest hit on the primitives of an exact method.
     fn intersect_exact<P: ExactPrimitives>(
         bvh: &WideBvh,
         set: &P,
@@ -904,24 +1019,10 @@ impl Accel {
         work: &mut Work,
     ) -> Option<SurfaceHit> {
         let (box_ray, box_t_max) = Self::box_ray(ray)?;
-        let mut frame = None;
-        let mut best = None;
-        let mut t_max = ray.t_max;
+        let (mut frame, mut best, mut t_max) = (None, None, ray.t_max);
         bvh.traverse(&box_ray, box_t_max, |slot| {
-            let Some(frame) = frame.get_or_insert_with(|| RayFrame::new(ray)) else {
-                return Visit::Miss;
-            };
-            // In place: a copy of the frame per leaf was a `memcpy` call.
-            frame.t_max = t_max;
-            match set.find(slot, frame, best.as_ref(), leaving, false, work) {
-                // The intersectors honour [t_min, t_max]; the traversal does not know t_min.
-                Some(found) if P::t(&found) >= ray.t_min && P::t(&found) <= t_max => {
-                    t_max = P::t(&found);
-                    best = Some(found);
-                    Visit::Hit(round_up_f32(t_max))
-                }
-                _ => Visit::Miss,
-            }
+            let search = (&mut frame, &mut best, &mut t_max);
+            visit_exact(set, ray, search, slot, leaving, work)
         });
         best.map(|found| set.surface_hit(found))
     }
@@ -1111,6 +1212,75 @@ mod tests {
             }
         }
         assert!(hits > 1000, "{hits} hits");
+    }
+
+    /// A packet's hits are its rays' own ([`Accel::intersect_packet`] against
+    /// [`Accel::intersect`]), for packets of camera rays (4×4 blocks of a 160×120 view of
+    /// the teapot: one origin, so the packet's bounds decide most BVH children) and of
+    /// unrelated rays. Tessellation: the same hit record, bit for bit. The exact methods,
+    /// whose leaves a packet may visit in another order than a ray alone: the same hit or
+    /// miss, on the same patch, with t within 1e-9 relative (the default tolerance) and
+    /// the point within 1e-9 of the teapot's size.
+    #[test]
+    fn packets_find_the_hits_of_single_rays() {
+        let object = teapot();
+        let bounds = patchtrace_patch::test_util::model_bounds(&object.patches);
+        let size = bounds.diagonal();
+        let eye = DVec3::new(0.0, -9.0, 4.0);
+        let forward = (DVec3::new(0.2, 0.0, 1.4) - eye).normalize();
+        let right = forward.cross(DVec3::Z).normalize();
+        let up = right.cross(forward);
+        let (width, height, pixel) = (160u32, 120u32, 0.6 / 120.0);
+        let mut packets: Vec<Vec<Ray>> = Vec::new();
+        for by in (0..height).step_by(4) {
+            for bx in (0..width).step_by(4) {
+                let pixels = (by..by + 4).flat_map(|y| (bx..bx + 4).map(move |x| (x, y)));
+                packets.push(
+                    pixels
+                        .map(|(x, y)| {
+                            let dx = (f64::from(x) + 0.5 - f64::from(width) / 2.0) * pixel;
+                            let dy = (f64::from(y) + 0.5 - f64::from(height) / 2.0) * pixel;
+                            Ray::new(eye, forward + dx * right - dy * up)
+                        })
+                        .collect(),
+                );
+            }
+        }
+        let unrelated = patchtrace_patch::test_util::random_rays(&bounds, 800, 9);
+        packets.extend(unrelated.chunks(16).map(<[Ray]>::to_vec));
+        // Partial packets, and one with a ray no accelerator takes.
+        packets.push(unrelated[..5].to_vec());
+        let mut odd = unrelated[5..12].to_vec();
+        odd[3].dir = DVec3::ZERO;
+        packets.push(odd);
+        for method in Method::ALL {
+            let options = AccelOptions {
+                method,
+                ..AccelOptions::default()
+            };
+            let accel = Accel::build(std::slice::from_ref(&object), &options, 10.0);
+            let mut hits = 0;
+            for rays in &packets {
+                let mut calls = 0;
+                accel.intersect_packet(rays, |r, hit, _| {
+                    assert_eq!(r, calls, "rays in order");
+                    calls += 1;
+                    let alone = accel.intersect(&rays[r], &mut Work::default());
+                    let at = format!("{method:?}: {:?}", rays[r]);
+                    hits += usize::from(hit.is_some());
+                    match (hit, alone) {
+                        (Some(a), Some(b)) if method != Method::Tessellation => {
+                            assert_eq!((a.object, a.patch), (b.object, b.patch), "{at}");
+                            assert!((a.t - b.t).abs() <= 1e-9 * b.t, "{at}: {a:?} {b:?}");
+                            assert!((a.point - b.point).length() <= 1e-9 * size, "{at}");
+                        }
+                        (a, b) => assert_eq!(a, b.as_ref(), "{at}"),
+                    }
+                });
+                assert_eq!(calls, rays.len());
+            }
+            assert!(hits > 2000, "{method:?}: {hits} hits");
+        }
     }
 
     /// Issue 6's memory target: the fastest exact method holds the teapot in at most 1 MB

@@ -19,6 +19,11 @@ use crate::stats::RenderCounters;
 
 const TILE: u32 = 16;
 
+/// One-sample renders trace their camera rays in packets of PACKET_SIDE × PACKET_SIDE
+/// pixels ([`Accel::intersect_packet`]).
+const PACKET_SIDE: usize = 4;
+const PACKET: usize = PACKET_SIDE * PACKET_SIDE;
+
 /// The fewest tiles of a band one rayon task renders. With one tile per task, stealing the
 /// culled tiles (~14 instructions per pixel) cost more than they hold: the bench view's
 /// tessellation at 2 threads ran 1.83–1.88× its 1-thread speed, against 1.88–2.02× with 16
@@ -271,15 +276,13 @@ fn render_tile(
         camera_rays,
     };
     if may_hit {
-        tile.render(pixels, &mut counters, |ray, work| {
-            ctx.accel.intersect(ray, work)
-        });
+        tile.render(pixels, &mut counters, ctx.accel);
     } else if ctx.kind.misses_are_uniform() {
         // Every pixel would compute what the first one does.
-        let first = tile.render_one(&mut counters, |_, _| None);
+        let first = tile.render_one(&mut counters, &Culled);
         pixels.fill_with(|_, _| first);
     } else {
-        tile.render(pixels, &mut counters, |_, _| None);
+        tile.render(pixels, &mut counters, &Culled);
     }
     counters
 }
@@ -298,8 +301,44 @@ struct TileJob<'a> {
 
 /// Intersection of camera rays: the accelerator's, or none for a culled tile (a separate
 /// copy of the loop, without the test per ray).
-trait Intersect: Fn(&Ray, &mut Work) -> Option<SurfaceHit> {}
-impl<F: Fn(&Ray, &mut Work) -> Option<SurfaceHit>> Intersect for F {}
+trait Intersect {
+    fn intersect(&self, ray: &Ray, work: &mut Work) -> Option<SurfaceHit>;
+    /// `found(r, hit, work)` for each of up to [`PACKET`] rays, in order.
+    fn intersect_packet(&self, rays: &[Ray], found: impl FnMut(usize, Option<&SurfaceHit>, &Work));
+}
+
+impl Intersect for Accel {
+    #[inline(always)]
+    fn intersect(&self, ray: &Ray, work: &mut Work) -> Option<SurfaceHit> {
+        Accel::intersect(self, ray, work)
+    }
+
+    #[inline(always)]
+    fn intersect_packet(&self, rays: &[Ray], found: impl FnMut(usize, Option<&SurfaceHit>, &Work)) {
+        Accel::intersect_packet(self, rays, found);
+    }
+}
+
+/// The camera rays of a culled tile: no hits, no work.
+struct Culled;
+
+impl Intersect for Culled {
+    #[inline(always)]
+    fn intersect(&self, _: &Ray, _: &mut Work) -> Option<SurfaceHit> {
+        None
+    }
+
+    #[inline(always)]
+    fn intersect_packet(
+        &self,
+        rays: &[Ray],
+        mut found: impl FnMut(usize, Option<&SurfaceHit>, &Work),
+    ) {
+        for r in 0..rays.len() {
+            found(r, None, &Work::default());
+        }
+    }
+}
 
 impl TileJob<'_> {
     /// Renders every pixel of the tile.
@@ -308,12 +347,12 @@ impl TileJob<'_> {
         &self,
         pixels: &mut TilePixels,
         counters: &mut RenderCounters,
-        intersect: impl Intersect,
+        intersect: &impl Intersect,
     ) {
         let [x0, y0] = self.origin;
         if self.options.spp > 1 {
             pixels.fill_with(|column, row| {
-                self.jittered_pixel(x0 + column as u32, y0 + row as u32, counters, &intersect)
+                self.jittered_pixel(x0 + column as u32, y0 + row as u32, counters, intersect)
             });
             return;
         }
@@ -324,50 +363,68 @@ impl TileJob<'_> {
         let rows: [DVec3; TILE as usize] =
             std::array::from_fn(|i| camera.row_term(y0 + i as u32, 0.5));
         // The rays share origin and interval: only their direction is written per pixel.
-        let mut ray = Ray::new(camera.eye, camera.forward());
-        pixels.fill_with(|column, row| {
-            ray.dir = camera.direction_from_terms(columns[column], rows[row]);
-            self.centre_pixel(
-                x0 + column as u32,
-                y0 + row as u32,
-                &ray,
-                counters,
-                &intersect,
-            )
-        });
-    }
-
-    /// The tile's top-left pixel.
-    fn render_one(&self, counters: &mut RenderCounters, intersect: impl Intersect) -> (Color, Aov) {
-        let [x, y] = self.origin;
-        if self.options.spp > 1 {
-            self.jittered_pixel(x, y, counters, &intersect)
-        } else {
-            let ray = self.ctx.scene.camera.ray(x, y, DVec2::splat(0.5));
-            self.centre_pixel(x, y, &ray, counters, &intersect)
+        let mut rays = [Ray::new(camera.eye, camera.forward()); PACKET];
+        let (height, width) = (
+            pixels.colors.len(),
+            pixels.colors.first().map_or(0, |r| r.len()),
+        );
+        for by in (0..height).step_by(PACKET_SIDE) {
+            for bx in (0..width).step_by(PACKET_SIDE) {
+                // The block's pixels, row by row: (column, row) of ray k.
+                let mut at = [(0, 0); PACKET];
+                let mut n = 0;
+                for row in by..(by + PACKET_SIDE).min(height) {
+                    for column in bx..(bx + PACKET_SIDE).min(width) {
+                        rays[n].dir = camera.direction_from_terms(columns[column], rows[row]);
+                        at[n] = (column, row);
+                        n += 1;
+                    }
+                }
+                intersect.intersect_packet(&rays[..n], |k, hit, work| {
+                    let (column, row) = at[k];
+                    let (x, y) = (x0 + column as u32, y0 + row as u32);
+                    let pixel = self.centre_pixel(x, y, &rays[k], hit, work, counters);
+                    (pixels.colors[row][column], pixels.aovs[row][column]) = pixel;
+                });
+            }
         }
     }
 
-    /// One sample through the centre of pixel (x, y), whose ray is `ray`.
-    #[inline]
+    /// The tile's top-left pixel.
+    fn render_one(
+        &self,
+        counters: &mut RenderCounters,
+        intersect: &impl Intersect,
+    ) -> (Color, Aov) {
+        let [x, y] = self.origin;
+        if self.options.spp > 1 {
+            self.jittered_pixel(x, y, counters, intersect)
+        } else {
+            let ray = self.ctx.scene.camera.ray(x, y, DVec2::splat(0.5));
+            let mut work = Work::default();
+            let hit = intersect.intersect(&ray, &mut work);
+            self.centre_pixel(x, y, &ray, hit.as_ref(), &work, counters)
+        }
+    }
+
+    /// One sample through the centre of pixel (x, y), whose ray `ray` found `hit` with
+    /// `work`.
+    #[inline(always)]
     fn centre_pixel(
         &self,
         x: u32,
         y: u32,
         ray: &Ray,
+        hit: Option<&SurfaceHit>,
+        work: &Work,
         counters: &mut RenderCounters,
-        intersect: &impl Intersect,
     ) -> (Color, Aov) {
-        let mut work = Work::default();
-        let hit = intersect(ray, &mut work);
         let mut aov = Aov::default();
-        aov.record(hit.as_ref());
+        aov.record(hit);
         aov.cost = work.total() as f32;
         let mut sampler = Sampler::new(x, y, 0, self.options.seed);
-        let c = self
-            .ctx
-            .sample(ray, hit.as_ref(), &work, &mut sampler, counters);
-        counters.work += work;
+        let c = self.ctx.sample(ray, hit, work, &mut sampler, counters);
+        counters.work += *work;
         // A NaN or ∞ sample (never expected) must not poison the pixel.
         let mut sum = Color::ZERO;
         if all_finite([c]) {
@@ -396,7 +453,7 @@ impl TileJob<'_> {
             let mut sampler = Sampler::new(x, y, s, seed);
             let ray = camera.ray(x, y, r2_point(s, shift));
             let mut work = Work::default();
-            let hit = intersect(&ray, &mut work);
+            let hit = intersect.intersect(&ray, &mut work);
             pixel_work += work;
             let c = self
                 .ctx
@@ -408,7 +465,7 @@ impl TileJob<'_> {
         let mut aov = Aov::default();
         if self.options.aovs {
             let ray = camera.ray(x, y, DVec2::splat(0.5));
-            let hit = intersect(&ray, &mut pixel_work);
+            let hit = intersect.intersect(&ray, &mut pixel_work);
             aov.record(hit.as_ref());
         }
         counters.work += pixel_work;
@@ -441,11 +498,13 @@ mod tests {
     use super::*;
     use crate::accel::{AccelOptions, Method};
 
-    /// Every pixel of a one-sample render is what its centre ray gives when traced alone
-    /// through the accelerator and shaded by the integrator: the tile loop's per-column and
-    /// per-row ray terms, its culled tiles (filled from one pixel where misses are uniform)
-    /// and its writes into partial tiles (72×40) change no bit. All methods; the debug
-    /// views, AO and the path tracer (whose culled misses see the sky per pixel).
+    /// Every pixel of a one-sample render is what its centre ray gives when traced in the
+    /// packet of its block of pixels (`Accel::intersect_packet`, whose hits are those of
+    /// single rays: see its tests) and shaded by the integrator: the tile loop's per-column
+    /// and per-row ray terms, its blocks, its culled tiles (filled from one pixel where
+    /// misses are uniform) and its writes into partial tiles (72×40) change no bit. All
+    /// methods; the debug views, AO and the path tracer (whose culled misses see the sky per
+    /// pixel).
     #[test]
     fn one_sample_pixels_are_their_centre_rays() {
         let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets");
@@ -496,24 +555,34 @@ material = "porcelain"
                 } else {
                     1.0
                 };
-                for y in 0..camera.height {
-                    for x in 0..camera.width {
-                        let ray = camera.ray(x, y, DVec2::splat(0.5));
-                        let mut work = Work::default();
-                        let hit = accel.intersect(&ray, &mut work);
-                        let mut aov = Aov::default();
-                        aov.record(hit.as_ref());
-                        aov.cost = work.total() as f32;
-                        let sampler = &mut Sampler::new(x, y, 0, options.seed);
-                        let mut ignored = RenderCounters::default();
-                        let c = ctx.sample(&ray, hit.as_ref(), &work, sampler, &mut ignored);
-                        assert!(c.is_finite());
-                        let i = film.index(x, y);
-                        let bits = |c: Color| c.to_array().map(f64::to_bits);
-                        let expected = (Color::ZERO + c) * scale;
-                        let at = format!("{method:?} {kind:?} ({x}, {y})");
-                        assert_eq!(bits(film.color[i]), bits(expected), "{at}");
-                        assert_eq!(film.aov[i], aov, "{at}");
+                // The packets: blocks of PACKET_SIDE² pixels from the top left (the tiles'
+                // sides are multiples of it), clipped to the image, row by row.
+                let side = PACKET_SIDE as u32;
+                for by in (0..camera.height).step_by(PACKET_SIDE) {
+                    for bx in (0..camera.width).step_by(PACKET_SIDE) {
+                        let pixels: Vec<(u32, u32)> = (by..(by + side).min(camera.height))
+                            .flat_map(|y| (bx..(bx + side).min(camera.width)).map(move |x| (x, y)))
+                            .collect();
+                        let rays: Vec<Ray> = pixels
+                            .iter()
+                            .map(|&(x, y)| camera.ray(x, y, DVec2::splat(0.5)))
+                            .collect();
+                        accel.intersect_packet(&rays, |k, hit, work| {
+                            let (x, y) = pixels[k];
+                            let mut aov = Aov::default();
+                            aov.record(hit);
+                            aov.cost = work.total() as f32;
+                            let sampler = &mut Sampler::new(x, y, 0, options.seed);
+                            let mut ignored = RenderCounters::default();
+                            let c = ctx.sample(&rays[k], hit, work, sampler, &mut ignored);
+                            assert!(c.is_finite());
+                            let i = film.index(x, y);
+                            let bits = |c: Color| c.to_array().map(f64::to_bits);
+                            let expected = (Color::ZERO + c) * scale;
+                            let at = format!("{method:?} {kind:?} ({x}, {y})");
+                            assert_eq!(bits(film.color[i]), bits(expected), "{at}");
+                            assert_eq!(film.aov[i], aov, "{at}");
+                        });
                     }
                 }
             }

@@ -128,6 +128,7 @@ impl WatertightRay4 {
     /// Prepares `ray`; `None` for a ray that [`Ray::is_valid`] rejects, or whose origin or
     /// direction overflows f32, or whose direction underflows to zero in f32: such a ray
     /// hits nothing (the BVH's f32 box ray rejects the same rays).
+    #[inline(always)]
     pub fn new(ray: &Ray) -> Option<Self> {
         // Ray::is_valid's interval test; non-finite or zero f64 components stay so in f32,
         // so the f32 tests below cover its others.
