@@ -19,10 +19,17 @@ use crate::stats::RenderCounters;
 
 const TILE: u32 = 16;
 
-/// One-sample renders trace their camera rays in packets of PACKET_SIDE × PACKET_SIDE
-/// pixels ([`Accel::intersect_packet`]).
-const PACKET_SIDE: usize = 4;
-const PACKET: usize = PACKET_SIDE * PACKET_SIDE;
+/// One-sample renders trace their camera rays in packets of PACKET_WIDTH × PACKET_HEIGHT
+/// pixels ([`Accel::intersect_packet`]). Callgrind, render loop, 1024×768 bench view,
+/// instructions per camera ray at 4×4 / 8×4 / 8×8 pixels: tessellation 703 / 674 / 706,
+/// subdivision 1 378 / 1 352 / 1 374, clipping 1 716 / 1 689 / 1 719 (8×8 with 64-bit ray
+/// masks, which cost 8×4 +72).
+const PACKET_WIDTH: usize = 8;
+const PACKET_HEIGHT: usize = 4;
+const PACKET: usize = PACKET_WIDTH * PACKET_HEIGHT;
+const _: () = assert!(
+    (TILE as usize).is_multiple_of(PACKET_WIDTH) && (TILE as usize).is_multiple_of(PACKET_HEIGHT)
+);
 
 /// The fewest tiles of a band one rayon task renders. With one tile per task, stealing the
 /// culled tiles (~14 instructions per pixel) cost more than they hold: the bench view's
@@ -368,13 +375,13 @@ impl TileJob<'_> {
             pixels.colors.len(),
             pixels.colors.first().map_or(0, |r| r.len()),
         );
-        for by in (0..height).step_by(PACKET_SIDE) {
-            for bx in (0..width).step_by(PACKET_SIDE) {
+        for by in (0..height).step_by(PACKET_HEIGHT) {
+            for bx in (0..width).step_by(PACKET_WIDTH) {
                 // The block's pixels, row by row: (column, row) of ray k.
                 let mut at = [(0, 0); PACKET];
                 let mut n = 0;
-                for row in by..(by + PACKET_SIDE).min(height) {
-                    for column in bx..(bx + PACKET_SIDE).min(width) {
+                for row in by..(by + PACKET_HEIGHT).min(height) {
+                    for column in bx..(bx + PACKET_WIDTH).min(width) {
                         rays[n].dir = camera.direction_from_terms(columns[column], rows[row]);
                         at[n] = (column, row);
                         n += 1;
@@ -555,13 +562,14 @@ material = "porcelain"
                 } else {
                     1.0
                 };
-                // The packets: blocks of PACKET_SIDE² pixels from the top left (the tiles'
-                // sides are multiples of it), clipped to the image, row by row.
-                let side = PACKET_SIDE as u32;
-                for by in (0..camera.height).step_by(PACKET_SIDE) {
-                    for bx in (0..camera.width).step_by(PACKET_SIDE) {
-                        let pixels: Vec<(u32, u32)> = (by..(by + side).min(camera.height))
-                            .flat_map(|y| (bx..(bx + side).min(camera.width)).map(move |x| (x, y)))
+                // The packets: blocks of PACKET_WIDTH × PACKET_HEIGHT pixels from the top
+                // left (the tiles' sides are multiples of both), clipped to the image, row
+                // by row.
+                let (w, h) = (PACKET_WIDTH as u32, PACKET_HEIGHT as u32);
+                for by in (0..camera.height).step_by(PACKET_HEIGHT) {
+                    for bx in (0..camera.width).step_by(PACKET_WIDTH) {
+                        let pixels: Vec<(u32, u32)> = (by..(by + h).min(camera.height))
+                            .flat_map(|y| (bx..(bx + w).min(camera.width)).map(move |x| (x, y)))
                             .collect();
                         let rays: Vec<Ray> = pixels
                             .iter()

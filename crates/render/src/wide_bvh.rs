@@ -200,7 +200,7 @@ struct Entry {
 }
 
 /// The most rays of one [`BoxPacket`].
-pub const MAX_PACKET: usize = 16;
+pub const MAX_PACKET: usize = 32;
 
 /// Rays of one packet, in groups of four.
 const GROUPS: usize = MAX_PACKET / 4;
@@ -263,7 +263,10 @@ impl BoxPacket {
             }
             packet.t_max[r] = t_max;
             packet.valid |= 1 << r;
-            packet.t_range = (packet.t_range.0.min(t_max), packet.t_range.1.max(t_max));
+            // Compares, not `f32::min`/`max`: no value here is NaN, and their NaN handling
+            // was ~30 instructions per ray.
+            let range = &mut packet.t_range;
+            (range.0, range.1) = (least(range.0, t_max), greatest(range.1, t_max));
             match &mut shared {
                 None => {
                     let bounds = PacketBounds {
@@ -280,8 +283,8 @@ impl BoxPacket {
                     bounded &= ray.origin == first.origin && same_signs;
                     for axis in 0..3 {
                         let x = ray.inv_dir[axis];
-                        bounds.inv_dir_min[axis] = bounds.inv_dir_min[axis].min(x);
-                        bounds.inv_dir_max[axis] = bounds.inv_dir_max[axis].max(x);
+                        bounds.inv_dir_min[axis] = least(bounds.inv_dir_min[axis], x);
+                        bounds.inv_dir_max[axis] = greatest(bounds.inv_dir_max[axis], x);
                     }
                 }
             }
@@ -367,11 +370,8 @@ impl BoxPacket {
         }
         let planes: [_; WIDTH] = std::array::from_fn(|lane| node.planes(lane));
         let mut nearest = [Vec4::INFINITY; WIDTH];
-        for group in 0..GROUPS {
+        for group in groups(rays) {
             let active = (rays >> (4 * group)) & 0xf;
-            if active == 0 {
-                continue;
-            }
             for lane in bits(open) {
                 let (hit, near) = self.slabs(&planes[lane], group);
                 entered[lane] |= (hit.bitmask() & active) << (4 * group);
@@ -393,11 +393,9 @@ impl BoxPacket {
     fn enter_one(&self, node: &Node, lane: usize, rays: u32) -> u32 {
         let planes = node.planes(lane);
         let mut entered = 0;
-        for group in 0..GROUPS {
+        for group in groups(rays) {
             let active = (rays >> (4 * group)) & 0xf;
-            if active != 0 {
-                entered |= (self.slabs(&planes, group).0.bitmask() & active) << (4 * group);
-            }
+            entered |= (self.slabs(&planes, group).0.bitmask() & active) << (4 * group);
         }
         entered
     }
@@ -431,6 +429,26 @@ struct PacketEntry {
     parent: u32,
     lane: u32,
     hits: u32,
+}
+
+/// The lesser of two numbers that are not NaN.
+#[inline(always)]
+fn least(a: f32, b: f32) -> f32 {
+    if b < a { b } else { a }
+}
+
+/// The greater of two numbers that are not NaN.
+#[inline(always)]
+fn greatest(a: f32, b: f32) -> f32 {
+    if b > a { b } else { a }
+}
+
+/// The groups of four rays of a packet that hold a ray of `rays`, lowest first.
+#[inline(always)]
+fn groups(rays: u32) -> impl Iterator<Item = usize> {
+    // Bit 4g of the fold is set when any bit of group g is.
+    let folded = rays | (rays >> 1) | (rays >> 2) | (rays >> 3);
+    bits(folded & 0x1111_1111).map(|bit| bit / 4)
 }
 
 /// The indices of the set bits of `mask`, lowest first.
