@@ -171,8 +171,12 @@ impl Domain {
 /// at level 0 (whole patches), 11 728 at 1, 9 963 at 2 (264 KiB), 9 821 at 3 (1 MiB); with
 /// the 4-wide BVH, whose traversal is cheaper per piece: 6 058 at 2 (310 KiB), 5 699 at 3
 /// (1.2 MiB), 5 430 at 4 (4.9 MiB). Level 3: best of 6 alternating renders at 1 thread,
-/// 1.66 → 1.89 Mrays/s against level 2.
-const CLIPPING_LEVEL: u32 = 3;
+/// 1.66 → 1.89 Mrays/s against level 2. With camera rays in packets, whose traversal costs
+/// less per piece, level 4 (8 192 pieces, 6.7 MiB with the BVH, against 1.7 MiB): 1 676 →
+/// 1 373 instructions per camera ray (render loop, 1024×768 bench view), and 6.29 → 6.75–6.90
+/// Mrays/s at 1 thread (`patchtrace bench --methods clipping --repeat 5`, three alternating
+/// runs).
+const CLIPPING_LEVEL: u32 = 4;
 
 /// Triangles from `tessellate_uniform` in quads of up to four, one quad per BVH slot (leaf),
 /// tested four at a time by the f32 watertight test of [`Triangle4`], as Embree does; the
