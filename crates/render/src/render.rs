@@ -348,7 +348,8 @@ impl Intersect for Culled {
 }
 
 impl TileJob<'_> {
-    /// Renders every pixel of the tile.
+    /// Renders every pixel of the tile, block by block of up to [`PACKET`] pixels, whose
+    /// camera rays are traced together (one packet per sample index).
     #[inline]
     fn render(
         &self,
@@ -357,20 +358,12 @@ impl TileJob<'_> {
         intersect: &impl Intersect,
     ) {
         let [x0, y0] = self.origin;
-        if self.options.spp > 1 {
-            pixels.fill_with(|column, row| {
-                self.jittered_pixel(x0 + column as u32, y0 + row as u32, counters, intersect)
-            });
-            return;
-        }
         let camera = &self.ctx.scene.camera;
         // The centre rays' direction terms, once per column and row of the tile.
         let columns: [DVec3; TILE as usize] =
             std::array::from_fn(|i| camera.column_term(x0 + i as u32, 0.5));
         let rows: [DVec3; TILE as usize] =
             std::array::from_fn(|i| camera.row_term(y0 + i as u32, 0.5));
-        // The rays share origin and interval: only their direction is written per pixel.
-        let mut rays = [Ray::new(camera.eye, camera.forward()); PACKET];
         let (height, width) = (
             pixels.colors.len(),
             pixels.colors.first().map_or(0, |r| r.len()),
@@ -382,17 +375,30 @@ impl TileJob<'_> {
                 let mut n = 0;
                 for row in by..(by + PACKET_HEIGHT).min(height) {
                     for column in bx..(bx + PACKET_WIDTH).min(width) {
-                        rays[n].dir = camera.direction_from_terms(columns[column], rows[row]);
                         at[n] = (column, row);
                         n += 1;
                     }
                 }
-                intersect.intersect_packet(&rays[..n], |k, hit, work| {
+                let at = &at[..n];
+                let write = |k: usize, pixel| {
                     let (column, row) = at[k];
-                    let (x, y) = (x0 + column as u32, y0 + row as u32);
-                    let pixel = self.centre_pixel(x, y, &rays[k], hit, work, counters);
                     (pixels.colors[row][column], pixels.aovs[row][column]) = pixel;
-                });
+                };
+                if self.options.spp > 1 {
+                    self.jittered_block(at, counters, intersect, write);
+                } else {
+                    // The rays share origin and interval: only their direction is per pixel.
+                    let mut rays = [Ray::new(camera.eye, camera.forward()); PACKET];
+                    for (ray, &(column, row)) in rays.iter_mut().zip(at) {
+                        ray.dir = camera.direction_from_terms(columns[column], rows[row]);
+                    }
+                    let mut write = write;
+                    intersect.intersect_packet(&rays[..n], |k, hit, work| {
+                        let (column, row) = at[k];
+                        let (x, y) = (x0 + column as u32, y0 + row as u32);
+                        write(k, self.centre_pixel(x, y, &rays[k], hit, work, counters));
+                    });
+                }
             }
         }
     }
@@ -405,7 +411,9 @@ impl TileJob<'_> {
     ) -> (Color, Aov) {
         let [x, y] = self.origin;
         if self.options.spp > 1 {
-            self.jittered_pixel(x, y, counters, intersect)
+            let mut pixel = Default::default();
+            self.jittered_block(&[(0, 0)], counters, intersect, |_, p| pixel = p);
+            pixel
         } else {
             let ray = self.ctx.scene.camera.ray(x, y, DVec2::splat(0.5));
             let mut work = Work::default();
@@ -440,44 +448,63 @@ impl TileJob<'_> {
         (sum * self.scale, aov)
     }
 
-    /// spp samples of pixel (x, y) placed by the R₂ sequence, and its centre ray if the
-    /// options ask for AOVs.
+    /// spp samples of each pixel `at[k]` of a block (tile coordinates) placed by the R₂
+    /// sequence, and its centre ray if the options ask for AOVs, the block's rays of each
+    /// sample index in one packet; `write(k, pixel)` receives pixel k's colour and AOVs.
+    /// Each pixel's samples are summed in their order, as they would be alone.
     #[inline]
-    fn jittered_pixel(
+    fn jittered_block(
         &self,
-        x: u32,
-        y: u32,
+        at: &[(usize, usize)],
         counters: &mut RenderCounters,
         intersect: &impl Intersect,
-    ) -> (Color, Aov) {
+        mut write: impl FnMut(usize, (Color, Aov)),
+    ) {
         let (camera, seed, spp) = (&self.ctx.scene.camera, self.options.seed, self.options.spp);
+        let [x0, y0] = self.origin;
+        let pixel = |k: usize| (x0 + at[k].0 as u32, y0 + at[k].1 as u32);
+        let n = at.len();
         // A per-pixel toroidal shift of the R₂ sequence: low discrepancy within the pixel,
         // no correlation between pixels. Sample index u32::MAX is reserved for it.
-        let shift = Sampler::new(x, y, u32::MAX, seed).next_2d();
-        let mut sum = Color::ZERO;
-        let mut pixel_work = Work::default();
+        let mut shifts = [DVec2::ZERO; PACKET];
+        for (k, shift) in shifts[..n].iter_mut().enumerate() {
+            let (x, y) = pixel(k);
+            *shift = Sampler::new(x, y, u32::MAX, seed).next_2d();
+        }
+        let mut sums = [Color::ZERO; PACKET];
+        let mut works = [Work::default(); PACKET];
+        let mut rays = [Ray::new(camera.eye, camera.forward()); PACKET];
         for s in 0..spp {
-            let mut sampler = Sampler::new(x, y, s, seed);
-            let ray = camera.ray(x, y, r2_point(s, shift));
-            let mut work = Work::default();
-            let hit = intersect.intersect(&ray, &mut work);
-            pixel_work += work;
-            let c = self
-                .ctx
-                .sample(&ray, hit.as_ref(), &work, &mut sampler, counters);
-            if all_finite([c]) {
-                sum += c;
+            for (k, ray) in rays[..n].iter_mut().enumerate() {
+                let (x, y) = pixel(k);
+                *ray = camera.ray(x, y, r2_point(s, shifts[k]));
             }
+            intersect.intersect_packet(&rays[..n], |k, hit, work| {
+                let (x, y) = pixel(k);
+                let mut sampler = Sampler::new(x, y, s, seed);
+                works[k] += *work;
+                let c = self.ctx.sample(&rays[k], hit, work, &mut sampler, counters);
+                if all_finite([c]) {
+                    sums[k] += c;
+                }
+            });
         }
-        let mut aov = Aov::default();
+        let mut aovs = [Aov::default(); PACKET];
         if self.options.aovs {
-            let ray = camera.ray(x, y, DVec2::splat(0.5));
-            let hit = intersect.intersect(&ray, &mut pixel_work);
-            aov.record(hit.as_ref());
+            for (k, ray) in rays[..n].iter_mut().enumerate() {
+                let (x, y) = pixel(k);
+                *ray = camera.ray(x, y, DVec2::splat(0.5));
+            }
+            intersect.intersect_packet(&rays[..n], |k, hit, work| {
+                aovs[k].record(hit);
+                works[k] += *work;
+            });
         }
-        counters.work += pixel_work;
-        aov.cost = pixel_work.total() as f32 / self.camera_rays as f32;
-        (sum / f64::from(spp) * self.scale, aov)
+        for k in 0..n {
+            counters.work += works[k];
+            aovs[k].cost = works[k].total() as f32 / self.camera_rays as f32;
+            write(k, (sums[k] / f64::from(spp) * self.scale, aovs[k]));
+        }
     }
 }
 
