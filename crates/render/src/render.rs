@@ -238,6 +238,37 @@ impl TilePixels<'_, '_> {
     }
 }
 
+impl TilePixels<'_, '_> {
+    /// The tile's blocks of up to [`PACKET`] pixels, PACKET_WIDTH × PACKET_HEIGHT from the
+    /// top left: pixel k of a block `(at, n)` (k < n) is `at[k]` = (column, row), row by
+    /// row.
+    #[inline(always)]
+    fn blocks(&self) -> impl Iterator<Item = ([(usize, usize); PACKET], usize)> + use<> {
+        let height = self.colors.len();
+        let width = self.colors.first().map_or(0, |r| r.len());
+        let corners = (0..height)
+            .step_by(PACKET_HEIGHT)
+            .flat_map(move |by| (0..width).step_by(PACKET_WIDTH).map(move |bx| (bx, by)));
+        corners.map(move |(bx, by)| {
+            let mut at = [(0, 0); PACKET];
+            let mut n = 0;
+            for row in by..(by + PACKET_HEIGHT).min(height) {
+                for column in bx..(bx + PACKET_WIDTH).min(width) {
+                    at[n] = (column, row);
+                    n += 1;
+                }
+            }
+            (at, n)
+        })
+    }
+
+    /// Sets pixel (column, row) of the tile.
+    #[inline(always)]
+    fn set(&mut self, (column, row): (usize, usize), (color, aov): (Color, Aov)) {
+        (self.colors[row][column], self.aovs[row][column]) = (color, aov);
+    }
+}
+
 /// Renders one tile into `pixels`: spp > 1 samples placed by the R₂ sequence, or one
 /// sample through each pixel centre.
 ///
@@ -357,6 +388,14 @@ impl TileJob<'_> {
         counters: &mut RenderCounters,
         intersect: &impl Intersect,
     ) {
+        let blocks = pixels.blocks();
+        if self.options.spp > 1 {
+            for (at, n) in blocks {
+                let at = &at[..n];
+                self.jittered_block(at, counters, intersect, |k, p| pixels.set(at[k], p));
+            }
+            return;
+        }
         let [x0, y0] = self.origin;
         let camera = &self.ctx.scene.camera;
         // The centre rays' direction terms, once per column and row of the tile.
@@ -364,42 +403,19 @@ impl TileJob<'_> {
             std::array::from_fn(|i| camera.column_term(x0 + i as u32, 0.5));
         let rows: [DVec3; TILE as usize] =
             std::array::from_fn(|i| camera.row_term(y0 + i as u32, 0.5));
-        let (height, width) = (
-            pixels.colors.len(),
-            pixels.colors.first().map_or(0, |r| r.len()),
-        );
-        for by in (0..height).step_by(PACKET_HEIGHT) {
-            for bx in (0..width).step_by(PACKET_WIDTH) {
-                // The block's pixels, row by row: (column, row) of ray k.
-                let mut at = [(0, 0); PACKET];
-                let mut n = 0;
-                for row in by..(by + PACKET_HEIGHT).min(height) {
-                    for column in bx..(bx + PACKET_WIDTH).min(width) {
-                        at[n] = (column, row);
-                        n += 1;
-                    }
-                }
-                let at = &at[..n];
-                let write = |k: usize, pixel| {
-                    let (column, row) = at[k];
-                    (pixels.colors[row][column], pixels.aovs[row][column]) = pixel;
-                };
-                if self.options.spp > 1 {
-                    self.jittered_block(at, counters, intersect, write);
-                } else {
-                    // The rays share origin and interval: only their direction is per pixel.
-                    let mut rays = [Ray::new(camera.eye, camera.forward()); PACKET];
-                    for (ray, &(column, row)) in rays.iter_mut().zip(at) {
-                        ray.dir = camera.direction_from_terms(columns[column], rows[row]);
-                    }
-                    let mut write = write;
-                    intersect.intersect_packet(&rays[..n], |k, hit, work| {
-                        let (column, row) = at[k];
-                        let (x, y) = (x0 + column as u32, y0 + row as u32);
-                        write(k, self.centre_pixel(x, y, &rays[k], hit, work, counters));
-                    });
-                }
+        // The rays share origin and interval: only their direction is per pixel.
+        let mut rays = [Ray::new(camera.eye, camera.forward()); PACKET];
+        for (at, n) in blocks {
+            let at = &at[..n];
+            for (ray, &(column, row)) in rays.iter_mut().zip(at) {
+                ray.dir = camera.direction_from_terms(columns[column], rows[row]);
             }
+            intersect.intersect_packet(&rays[..n], |k, hit, work| {
+                let (column, row) = at[k];
+                let (x, y) = (x0 + column as u32, y0 + row as u32);
+                let pixel = self.centre_pixel(x, y, &rays[k], hit, work, counters);
+                pixels.set(at[k], pixel);
+            });
         }
     }
 
