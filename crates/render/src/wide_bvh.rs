@@ -431,6 +431,24 @@ struct PacketEntry {
     hits: u32,
 }
 
+/// The children `lanes` ordered by their entry distances `t`, farthest first, and their
+/// count. Usually one or two children are entered: insertion beats a sorting network.
+#[inline(always)]
+fn farthest_first(lanes: impl Iterator<Item = usize>, t: &[f32; WIDTH]) -> ([usize; WIDTH], usize) {
+    let mut order = [0usize; WIDTH];
+    let mut count = 0;
+    for k in lanes {
+        let mut at = count;
+        while at > 0 && t[order[at - 1]] < t[k] {
+            order[at] = order[at - 1];
+            at -= 1;
+        }
+        order[at] = k;
+        count += 1;
+    }
+    (order, count)
+}
+
 /// The lesser of two numbers that are not NaN.
 #[inline(always)]
 fn least(a: f32, b: f32) -> f32 {
@@ -693,19 +711,7 @@ impl WideBvh {
                     entry = node.child(k, entry_t[k]);
                     continue;
                 }
-                // The children the ray enters, farthest first. Usually one or two are
-                // entered: insertion beats a sorting network.
-                let mut entered = [0usize; WIDTH];
-                let mut count = 0;
-                for k in bits(hit) {
-                    let mut at = count;
-                    while at > 0 && entry_t[entered[at - 1]] < entry_t[k] {
-                        entered[at] = entered[at - 1];
-                        at -= 1;
-                    }
-                    entered[at] = k;
-                    count += 1;
-                }
+                let (entered, count) = farthest_first(bits(hit), &entry_t);
                 if count > 0 {
                     // The others wait on the stack; the nearest is visited next, without
                     // a round trip through it.
@@ -787,18 +793,8 @@ impl WideBvh {
                 let parent = entry.link.node_index();
                 let node = &self.nodes[parent];
                 let (child_rays, nearest) = packet.enter(node, entry.rays);
-                // The children some ray enters, farthest first (as in `traverse`).
-                let mut entered = [0usize; WIDTH];
-                let mut count = 0;
-                for k in (0..WIDTH).filter(|&k| child_rays[k] != 0) {
-                    let mut at = count;
-                    while at > 0 && nearest[entered[at - 1]] < nearest[k] {
-                        entered[at] = entered[at - 1];
-                        at -= 1;
-                    }
-                    entered[at] = k;
-                    count += 1;
-                }
+                let some_ray = (0..WIDTH).filter(|&k| child_rays[k] != 0);
+                let (entered, count) = farthest_first(some_ray, &nearest);
                 if count > 0 {
                     let child = |k: usize| PacketEntry {
                         link: node.child[k],
