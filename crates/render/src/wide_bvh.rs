@@ -245,6 +245,10 @@ impl BoxPacket {
     /// If there are more than [`MAX_PACKET`] rays.
     pub fn new(rays: impl ExactSizeIterator<Item = Option<(BoxRay, f32)>>) -> BoxPacket {
         assert!(rays.len() <= MAX_PACKET, "{} rays in a packet", rays.len());
+        let mut all = [None; MAX_PACKET];
+        for (slot, ray) in all.iter_mut().zip(rays) {
+            *slot = ray;
+        }
         let mut packet = BoxPacket {
             origin: [[Vec4::ZERO; 3]; GROUPS],
             inv_dir: [[Vec4::ZERO; 3]; GROUPS],
@@ -253,44 +257,60 @@ impl BoxPacket {
             t_range: (f32::INFINITY, f32::NEG_INFINITY),
             bounds: None,
         };
-        let mut shared: Option<(BoxRay, PacketBounds)> = None;
-        let mut bounded = true;
-        for (r, ray) in rays.enumerate() {
-            let Some((ray, t_max)) = ray else { continue };
-            for axis in 0..3 {
-                packet.origin[r / 4][axis][r % 4] = ray.origin[axis];
-                packet.inv_dir[r / 4][axis][r % 4] = ray.inv_dir[axis];
-            }
-            packet.t_max[r] = t_max;
-            packet.valid |= 1 << r;
-            // Compares, not `f32::min`/`max`: no value here is NaN, and their NaN handling
-            // was ~30 instructions per ray.
-            let range = &mut packet.t_range;
-            (range.0, range.1) = (least(range.0, t_max), greatest(range.1, t_max));
-            match &mut shared {
-                None => {
-                    let bounds = PacketBounds {
-                        origin: ray.origin,
-                        inv_dir_min: ray.inv_dir,
-                        inv_dir_max: ray.inv_dir,
-                        positive: ray.inv_dir.map(|x| x > 0.0),
-                    };
-                    shared = Some((ray, bounds));
+        let Some((first, _)) = all.iter().flatten().find(|(_, t)| *t > f32::NEG_INFINITY) else {
+            return packet;
+        };
+        let first = *first;
+        // Every lane starts as the first ray, so that lanes without a ray of their own (whose
+        // t_max stays −∞: they enter no box) change no bound below.
+        packet.origin = [first.origin.map(Vec4::splat); GROUPS];
+        packet.inv_dir = [first.inv_dir.map(Vec4::splat); GROUPS];
+        for (r, ray) in all.iter().enumerate() {
+            // A ray whose interval ends at −∞ enters no box either: no lane of its own.
+            if let Some((ray, t_max)) = ray
+                && *t_max > f32::NEG_INFINITY
+            {
+                for axis in 0..3 {
+                    packet.origin[r / 4][axis][r % 4] = ray.origin[axis];
+                    packet.inv_dir[r / 4][axis][r % 4] = ray.inv_dir[axis];
                 }
-                Some((first, bounds)) => {
-                    // The reciprocals are never 0 (see `BoxRay::new`): a sign is the sign.
-                    let same_signs = (0..3).all(|a| (ray.inv_dir[a] > 0.0) == bounds.positive[a]);
-                    bounded &= ray.origin == first.origin && same_signs;
-                    for axis in 0..3 {
-                        let x = ray.inv_dir[axis];
-                        bounds.inv_dir_min[axis] = least(bounds.inv_dir_min[axis], x);
-                        bounds.inv_dir_max[axis] = greatest(bounds.inv_dir_max[axis], x);
-                    }
-                }
+                packet.t_max[r] = *t_max;
+                packet.valid |= 1 << r;
             }
         }
-        if bounded {
-            packet.bounds = shared.map(|(_, bounds)| bounds);
+        // The ranges, four lanes at a time; −∞ marks a lane without a ray.
+        let (mut t_least, mut t_greatest) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
+        let (mut inv_min, mut inv_max) = ([Vec4::INFINITY; 3], [Vec4::NEG_INFINITY; 3]);
+        let mut shared_origin = true;
+        for group in 0..GROUPS {
+            let t_max = Vec4::from_slice(&packet.t_max[4 * group..4 * group + 4]);
+            t_least = t_least.min(Vec4::select(
+                t_max.cmpeq(Vec4::NEG_INFINITY),
+                Vec4::INFINITY,
+                t_max,
+            ));
+            t_greatest = t_greatest.max(t_max);
+            for axis in 0..3 {
+                let inv_dir = packet.inv_dir[group][axis];
+                inv_min[axis] = inv_min[axis].min(inv_dir);
+                inv_max[axis] = inv_max[axis].max(inv_dir);
+                let origin = packet.origin[group][axis];
+                shared_origin &= origin.cmpeq(Vec4::splat(first.origin[axis])).all();
+            }
+        }
+        packet.t_range = (t_least.min_element(), t_greatest.max_element());
+        let inv_dir_min = inv_min.map(Vec4::min_element);
+        let inv_dir_max = inv_max.map(Vec4::max_element);
+        // The reciprocals are never 0 (see `BoxRay::new`): one sign per axis exactly when
+        // the least and the greatest share it.
+        let one_sign = (0..3).all(|a| (inv_dir_min[a] > 0.0) == (inv_dir_max[a] > 0.0));
+        if shared_origin && one_sign {
+            packet.bounds = Some(PacketBounds {
+                origin: first.origin,
+                inv_dir_min,
+                inv_dir_max,
+                positive: inv_dir_min.map(|x| x > 0.0),
+            });
         }
         packet
     }
@@ -447,18 +467,6 @@ fn farthest_first(lanes: impl Iterator<Item = usize>, t: &[f32; WIDTH]) -> ([usi
         count += 1;
     }
     (order, count)
-}
-
-/// The lesser of two numbers that are not NaN.
-#[inline(always)]
-fn least(a: f32, b: f32) -> f32 {
-    if b < a { b } else { a }
-}
-
-/// The greater of two numbers that are not NaN.
-#[inline(always)]
-fn greatest(a: f32, b: f32) -> f32 {
-    if b > a { b } else { a }
 }
 
 /// The groups of four rays of a packet that hold a ray of `rays`, lowest first.
