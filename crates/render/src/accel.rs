@@ -965,7 +965,7 @@ impl Accel {
         mut found: impl FnMut(usize, Option<&SurfaceHit>, &Work),
     ) {
         assert!(rays.len() <= MAX_PACKET, "{} rays in a packet", rays.len());
-        let mut packet = BoxPacket::new(rays.iter().map(Self::box_ray));
+        let mut packet = BoxPacket::new(rays, Self::box_ray);
         let mut works = [Work::default(); MAX_PACKET];
         match &self.primitives {
             Primitives::Subdivision(set) => {

@@ -238,17 +238,13 @@ struct PacketBounds {
 }
 
 impl BoxPacket {
-    /// The packet of `rays[r]` with interval ends `t_max[r]`, `None` standing for a ray the
-    /// BVH cannot take (see [`BoxRay::new`]).
+    /// The packet of `rays`, ray r prepared by `prepare` as a box ray and its interval end,
+    /// `None` for a ray the BVH cannot take (see [`BoxRay::new`]).
     ///
     /// # Panics
     /// If there are more than [`MAX_PACKET`] rays.
-    pub fn new(rays: impl ExactSizeIterator<Item = Option<(BoxRay, f32)>>) -> BoxPacket {
+    pub fn new<R>(rays: &[R], prepare: impl Fn(&R) -> Option<(BoxRay, f32)>) -> BoxPacket {
         assert!(rays.len() <= MAX_PACKET, "{} rays in a packet", rays.len());
-        let mut all = [None; MAX_PACKET];
-        for (slot, ray) in all.iter_mut().zip(rays) {
-            *slot = ray;
-        }
         let mut packet = BoxPacket {
             origin: [[Vec4::ZERO; 3]; GROUPS],
             inv_dir: [[Vec4::ZERO; 3]; GROUPS],
@@ -257,24 +253,22 @@ impl BoxPacket {
             t_range: (f32::INFINITY, f32::NEG_INFINITY),
             bounds: None,
         };
-        let Some((first, _)) = all.iter().flatten().find(|(_, t)| *t > f32::NEG_INFINITY) else {
+        // A ray whose interval ends at −∞ enters no box either: no lane of its own.
+        let prepare = |ray| prepare(ray).filter(|&(_, t_max)| t_max > f32::NEG_INFINITY);
+        let Some((first, _)) = rays.iter().find_map(prepare) else {
             return packet;
         };
-        let first = *first;
         // Every lane starts as the first ray, so that lanes without a ray of their own (whose
         // t_max stays −∞: they enter no box) change no bound below.
         packet.origin = [first.origin.map(Vec4::splat); GROUPS];
         packet.inv_dir = [first.inv_dir.map(Vec4::splat); GROUPS];
-        for (r, ray) in all.iter().enumerate() {
-            // A ray whose interval ends at −∞ enters no box either: no lane of its own.
-            if let Some((ray, t_max)) = ray
-                && *t_max > f32::NEG_INFINITY
-            {
+        for (r, ray) in rays.iter().enumerate() {
+            if let Some((ray, t_max)) = prepare(ray) {
                 for axis in 0..3 {
                     packet.origin[r / 4][axis][r % 4] = ray.origin[axis];
                     packet.inv_dir[r / 4][axis][r % 4] = ray.inv_dir[axis];
                 }
-                packet.t_max[r] = *t_max;
+                packet.t_max[r] = t_max;
                 packet.valid |= 1 << r;
             }
         }
@@ -1084,7 +1078,7 @@ mod tests {
     }
 
     fn box_packet(rays: &[Option<BoxRay>], t_max: f32) -> BoxPacket {
-        BoxPacket::new(rays.iter().map(|r| r.map(|r| (r, t_max))))
+        BoxPacket::new(rays, |r| r.map(|r| (r, t_max)))
     }
 
     /// Every ray of a packet visits exactly the slots its own traversal visits, once each,
