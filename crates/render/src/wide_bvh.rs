@@ -856,19 +856,21 @@ mod tests {
         (hit & 1 != 0).then_some(t[0])
     }
 
+    /// obvhs's medium preset with one primitive per leaf (the renderer's trees).
+    fn one_per_leaf() -> BvhBuildParams {
+        BvhBuildParams {
+            max_prims_per_leaf: 1,
+            ..BvhBuildParams::medium_build()
+        }
+    }
+
     fn presets() -> Vec<(&'static str, BvhBuildParams)> {
         vec![
             ("fastest", BvhBuildParams::fastest_build()),
             ("very_fast", BvhBuildParams::very_fast_build()),
             ("fast", BvhBuildParams::fast_build()),
             ("medium", BvhBuildParams::medium_build()),
-            (
-                "medium, 1 per leaf",
-                BvhBuildParams {
-                    max_prims_per_leaf: 1,
-                    ..BvhBuildParams::medium_build()
-                },
-            ),
+            ("medium, 1 per leaf", one_per_leaf()),
         ]
     }
 
@@ -932,11 +934,7 @@ mod tests {
     #[test]
     fn closest_hit_culls_by_distance() {
         let boxes = random_boxes(2000, 3);
-        let params = BvhBuildParams {
-            max_prims_per_leaf: 1,
-            ..BvhBuildParams::medium_build()
-        };
-        let (bvh, order) = build(&boxes, params);
+        let (bvh, order) = build(&boxes, one_per_leaf());
         let (mut tested, mut hits) = (0, 0);
         for ray in rays(500, 9) {
             let mut best = f32::INFINITY;
@@ -1126,11 +1124,7 @@ mod tests {
     #[test]
     fn packets_find_each_ray_s_closest_box() {
         let boxes = random_boxes(2000, 5);
-        let params = BvhBuildParams {
-            max_prims_per_leaf: 1,
-            ..BvhBuildParams::medium_build()
-        };
-        let (bvh, order) = build(&boxes, params);
+        let (bvh, order) = build(&boxes, one_per_leaf());
         let mut hits = 0;
         for packet in packets() {
             let mut best = vec![f32::INFINITY; packet.len()];
