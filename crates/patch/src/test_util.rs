@@ -371,13 +371,23 @@ pub struct Oracle {
     patch_boxes: Vec<Aabb>,
     /// Per patch, (box, u-range start, v-range start) of every sub-patch.
     cells: Vec<Vec<(Aabb, f64, f64)>>,
+    /// The split depth: 2^depth × 2^depth sub-patches per patch.
+    depth: u32,
     scale: f64,
 }
 
 impl Oracle {
     pub fn new(patches: &[BezierPatch]) -> Self {
+        Self::with_depth(patches, ORACLE_DEPTH)
+    }
+
+    /// The oracle on a finer (or coarser) split: `depth` instead of [`ORACLE_DEPTH`]. Finer
+    /// sub-patches separate roots that lie close together, such as where a ray leaving the
+    /// surface at a grazing angle meets it again, which Newton from a coarse sub-patch's
+    /// starts can miss by converging to the point the ray leaves.
+    pub fn with_depth(patches: &[BezierPatch], depth: u32) -> Self {
         let scale = model_bounds(patches).diagonal().max(f64::MIN_POSITIVE);
-        let side = 1usize << ORACLE_DEPTH;
+        let side = 1usize << depth;
         let h = 1.0 / side as f64;
         let mut cells = Vec::with_capacity(patches.len());
         let mut patch_boxes = Vec::with_capacity(patches.len());
@@ -404,6 +414,7 @@ impl Oracle {
             patches: patches.to_vec(),
             patch_boxes,
             cells,
+            depth,
             scale,
         }
     }
@@ -417,7 +428,7 @@ impl Oracle {
         if !ray.is_valid() {
             return None;
         }
-        let h = 1.0 / (1u32 << ORACLE_DEPTH) as f64;
+        let h = 1.0 / (1u32 << self.depth) as f64;
         let inv = ray.dir.recip();
         let mut best: Option<OracleHit> = None;
         for (index, patch) in self.patches.iter().enumerate() {

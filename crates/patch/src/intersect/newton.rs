@@ -148,9 +148,14 @@ impl RayFrame {
         })
     }
 
-    /// The same frame with the t-interval replaced.
+    /// The same frame with the interval's end replaced.
     pub fn with_t_max(self, t_max: f64) -> Self {
         Self { t_max, ..self }
+    }
+
+    /// The same frame with the interval's start replaced.
+    pub fn with_t_min(self, t_min: f64) -> Self {
+        Self { t_min, ..self }
     }
 
     /// (distance to plane 1, distance to plane 2, t) of a point.

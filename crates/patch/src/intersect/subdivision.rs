@@ -486,6 +486,19 @@ impl SubdivisionIntersector {
     /// the normal cone), the common case of a secondary ray leaving its own surface
     /// (ambient-occlusion rays of the default scene: 9.15 → 4.12 evaluations of S per ray).
     ///
+    /// Where the estimate converged to a root behind the ray's start and the ray may cross
+    /// the region twice (a secondary ray leaving its surface at a grazing angle), a second
+    /// root lies across a fold from the first: it is searched as a twin of that root
+    /// ([`Self::twin`]) in the interval beyond it, not by the quarter-point restarts, which
+    /// mostly converge back to the point the ray leaves. Default scene, shaded, 256×192 at
+    /// 4 spp (`patchtrace bench scenes/teapot.toml --integrator shaded`): the restarts took
+    /// 763 000 of the 1.73 M evaluations of S to find 150 roots in 38 290 such leaves, and
+    /// missed 141 roots the twin search finds (up to 0.4 away along the ray: the far side of
+    /// a concave part); deflated Newton from the model's start alone finds 138 of the 150 and
+    /// the 141 (measured before the leaf starts were added for grazing rays). Evaluations per
+    /// ray 2.08 → 1.21, render time −10 %. Tested against an oracle on a finer split by
+    /// `grazing_rays_leaving_a_patch_find_where_they_meet_it_again`.
+    ///
     /// A grazing root (where the leaf's normal cone reaches the plane perpendicular to the
     /// ray) may have a nearer twin on the other side of the fold where the ray touches the
     /// surface: deflated Newton ([`newton::refine_twin`]) from [`newton::twin_start`] looks
@@ -524,37 +537,79 @@ impl SubdivisionIntersector {
         let start = (u0 + estimate.0 * h, v0 + estimate.1 * h);
         let first =
             newton::refine_anywhere(&self.patch, frame, &self.tolerance, start, &region, work);
-        let root = match first.map(|found| found.accepted(frame)) {
-            Ok(Some(root)) => root,
-            Ok(None) if single_crossing => return None,
-            // Newton failed: before restarting, try to prove the leaf holds no root.
-            Err(_) if self.leaf_misses(frame, iu, iv) => return None,
-            _ => [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)]
+        let restart = |work: &mut Work| {
+            [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)]
                 .into_iter()
                 .find_map(|(a, b)| {
                     let start = (u0 + a * h, v0 + b * h);
                     newton::refine(&self.patch, frame, &self.tolerance, start, &region, work)
-                })?,
+                })
+        };
+        let root = match first {
+            Ok(found) => match found.accepted(frame) {
+                Some(root) => root,
+                None if single_crossing => return None,
+                // Behind the ray's start, typically the surface a secondary ray leaves: a
+                // root in the interval is the far side of a fold from it.
+                None if found.t < frame.t_min => {
+                    let after = frame.with_t_min(frame.t_min.max(found.t + self.same_root(&found)));
+                    self.twin(
+                        &after,
+                        (iu, iv),
+                        &found,
+                        |twin| twin.t >= after.t_min && twin.t <= after.t_max,
+                        work,
+                    )?
+                }
+                None => restart(work)?,
+            },
+            // Newton failed: before restarting, try to prove the leaf holds no root.
+            Err(_) if self.leaf_misses(frame, iu, iv) => return None,
+            Err(_) => restart(work)?,
         };
         // Occlusion needs a root, not the nearest one.
         if any_hit || single_crossing && !self.creases_possible(root.cos_incidence) {
             return Some(root);
         }
-        let cos = root.cos_incidence.abs();
-        // Roots closer than the tolerance are the same root.
-        let before = frame.with_t_max(root.t - (self.tolerance.residual + 1e-12 * root.t.abs()));
-        let wide = ParamRegion::around(u0, u0 + h, v0, v0 + h, 2.0 * LEAF_MARGIN);
-        let model = newton::twin_start(&self.patch, frame, &root);
-        let exhaustive = model.is_none() || cos.is_nan() || cos < MIN_TWIN_COS;
         // Where the model puts the twin behind the root, no start has found one before it
         // (bench view, 1024×768: 18 668 such searches with the model's start, 145 334
         // evaluations of S, and 922 with the leaf starts too, 37 000 more: none found; the
         // 95 twins found all came from searches where the model put the twin in front).
-        if let Some(twin) = model
-            && twin.t >= root.t
-        {
-            return Some(root);
+        let before = frame.with_t_max(root.t - self.same_root(&root));
+        self.twin(&before, (iu, iv), &root, |twin| twin.t < root.t, work)
+            .or(Some(root))
+    }
+
+    /// How far apart in t two roots must be to count as two: the tolerance, and the
+    /// rounding of t.
+    #[inline]
+    fn same_root(&self, root: &newton::NewtonRoot) -> f64 {
+        self.tolerance.residual + 1e-12 * root.t.abs()
+    }
+
+    /// A second root of the ray on leaf (iu, iv), in `frame`'s interval, near a known root
+    /// `known` (in the interval or not) across a fold: deflated Newton
+    /// ([`newton::refine_twin`]) from the model's start ([`newton::twin_start`]) if the model
+    /// puts the twin where `wanted` says one could be found, and, where that model is
+    /// degenerate or the ray is nearly tangent (|cos θ| < [`MIN_TWIN_COS`]), from the leaf's
+    /// centre and quarter points too; all within the leaf grown by twice [`LEAF_MARGIN`].
+    fn twin(
+        &self,
+        frame: &RayFrame,
+        (iu, iv): (u32, u32),
+        known: &newton::NewtonRoot,
+        wanted: impl Fn(&newton::TwinStart) -> bool,
+        work: &mut Work,
+    ) -> Option<newton::NewtonRoot> {
+        let model = newton::twin_start(&self.patch, frame, known);
+        if model.as_ref().is_some_and(|twin| !wanted(twin)) {
+            return None;
         }
+        let cos = known.cos_incidence.abs();
+        let exhaustive = model.is_none() || cos.is_nan() || cos < MIN_TWIN_COS;
+        let h = 1.0 / (1u32 << self.depth) as f64;
+        let (u0, v0) = (iu as f64 * h, iv as f64 * h);
+        let wide = ParamRegion::around(u0, u0 + h, v0, v0 + h, 2.0 * LEAF_MARGIN);
         let leaf_starts = [
             (0.5, 0.5),
             (0.25, 0.25),
@@ -571,15 +626,14 @@ impl SubdivisionIntersector {
             .find_map(|start| {
                 newton::refine_twin(
                     &self.patch,
-                    &before,
+                    frame,
                     &self.tolerance,
-                    &root,
+                    known,
                     start,
                     &wide,
                     work,
                 )
             })
-            .or(Some(root))
     }
 
     /// Whether the ray provably misses leaf (iu, iv), by subdivision in the ray's frame: the
@@ -1359,6 +1413,76 @@ mod tests {
             "{} vs {}",
             skipping.newton_iterations,
             plain.newton_iterations
+        );
+    }
+
+    /// Rays leaving the teapot's patches at grazing angles (2–17° above the tangent plane,
+    /// origin offset by twice the hit's error bound as the renderer offsets it) find where
+    /// they meet the same patch again, on its concave parts, as the independent oracle
+    /// does: the first Newton from the leaf's start converges back to the point they leave,
+    /// behind the origin, and the second crossing lies across a fold from it.
+    #[test]
+    fn grazing_rays_leaving_a_patch_find_where_they_meet_it_again() {
+        let teapot = crate::test_util::load_asset("teapot");
+        let bounds = crate::test_util::model_bounds(&teapot);
+        let rays = crate::test_util::random_rays(&bounds, 1000, 41);
+        let mut rng = crate::test_util::Rng::new(43);
+        let (mut leaving_rays, mut rehits) = (0, 0);
+        for patch in &teapot {
+            let s = SubdivisionIntersector::new(patch, DEFAULT_TOLERANCE);
+            // 128×128 sub-patches: a coarser oracle converges back to the point left too.
+            let oracle = crate::test_util::Oracle::with_depth(std::slice::from_ref(patch), 7);
+            for ray in &rays {
+                let frame = RayFrame::new(ray).unwrap();
+                let Some(root) =
+                    closest_over_sub_patches(&s, &frame, s.depth(), &mut Work::default())
+                else {
+                    continue;
+                };
+                let hit = s.hit_from_root(&root);
+                let side = if hit.normal.dot(ray.dir) < 0.0 {
+                    hit.normal
+                } else {
+                    -hit.normal
+                };
+                // A tangent direction, tilted towards the side the ray leaves by 0.03–0.3
+                // (cos θ with the normal).
+                let tangent = side.cross(rng.unit_vector()).normalize();
+                let w = (tangent + (0.03 + 0.27 * rng.next_f64()) * side).normalize();
+                let origin = hit.point + 2.0 * hit.error.dot(side.abs()) * side;
+                let leaving = Ray::new(origin, w);
+                let out = RayFrame::new(&leaving).unwrap();
+                let point = LeavingPoint {
+                    u: hit.u,
+                    v: hit.v,
+                    cos_incidence: hit.normal.dot(w),
+                };
+                let expected = oracle.intersect(&leaving);
+                let found = closest_skipping(
+                    &s,
+                    &out,
+                    s.depth(),
+                    true,
+                    Some(&point),
+                    &mut Work::default(),
+                );
+                match (expected, found) {
+                    (None, None) => {}
+                    (Some(a), Some(b)) => {
+                        assert!((a.t - b.t).abs() <= 1e-7 * (1.0 + a.t), "{a:?} vs {b:?}");
+                        rehits += 1;
+                    }
+                    _ => {
+                        panic!("oracle {expected:?}, found {found:?}, leaving {point:?} along {w}")
+                    }
+                }
+                leaving_rays += 1;
+            }
+        }
+        eprintln!("{leaving_rays} rays, {rehits} hits");
+        assert!(
+            leaving_rays > 1000 && rehits > 50,
+            "{leaving_rays} rays, {rehits} hits"
         );
     }
 
