@@ -15,8 +15,8 @@ use std::path::PathBuf;
 use glam::DVec3;
 
 use crate::{
-    Aabb, BezierPatch, DEFAULT_TOLERANCE, PatchHit, PatchIntersector, Ray, SubdivisionIntersector,
-    Work,
+    Aabb, BezierPatch, DEFAULT_TOLERANCE, LeavingPoint, PatchHit, PatchIntersector, Ray,
+    SubdivisionIntersector, Work,
 };
 
 /// One ray–patch intersection method under test, with the accuracy it promises.
@@ -256,6 +256,63 @@ pub fn random_rays(bounds: &Aabb, count: usize, seed: u64) -> Vec<Ray> {
             Ray::new(origin, (target - origin).normalize())
         })
         .collect()
+}
+
+/// A ray leaving a surface point at a grazing angle, with the point it leaves and the
+/// oracle's closest hit along it.
+#[derive(Clone, Copy, Debug)]
+pub struct GrazingRay {
+    pub ray: Ray,
+    pub leaving: LeavingPoint,
+    pub expected: Option<OracleHit>,
+}
+
+/// Rays leaving each teapot patch at grazing angles, 2–17° above the tangent plane (cos θ
+/// with the normal 0.03–0.3), from the hits `first_hit(patch index, ray)` of 1 000 random
+/// rays, their origins offset by twice the hit's error bound as the renderer offsets
+/// them; each with the closest hit of the oracle on a 128×128 split of its patch (a coarser
+/// oracle converges back to the point left, as Newton from a coarse cell's starts does).
+/// On the teapot's concave parts such a ray meets its own patch again close by: the case of
+/// a first root behind the ray's origin with a second one across a fold.
+pub fn grazing_rays_leaving_the_teapot(
+    mut first_hit: impl FnMut(usize, &Ray) -> Option<PatchHit>,
+) -> Vec<(usize, GrazingRay)> {
+    let teapot = load_asset("teapot");
+    let rays = random_rays(&model_bounds(&teapot), 1000, 41);
+    let mut rng = Rng::new(43);
+    let mut out = Vec::new();
+    for (index, patch) in teapot.iter().enumerate() {
+        let oracle = Oracle::with_depth(std::slice::from_ref(patch), 7);
+        for ray in &rays {
+            let Some(hit) = first_hit(index, ray) else {
+                continue;
+            };
+            let side = if hit.normal.dot(ray.dir) < 0.0 {
+                hit.normal
+            } else {
+                -hit.normal
+            };
+            let tangent = side.cross(rng.unit_vector()).normalize();
+            let w = (tangent + (0.03 + 0.27 * rng.next_f64()) * side).normalize();
+            let origin = hit.point + 2.0 * hit.error.dot(side.abs()) * side;
+            let ray = Ray::new(origin, w);
+            let leaving = LeavingPoint {
+                u: hit.u,
+                v: hit.v,
+                cos_incidence: hit.normal.dot(w),
+            };
+            let expected = oracle.intersect(&ray);
+            out.push((
+                index,
+                GrazingRay {
+                    ray,
+                    leaving,
+                    expected,
+                },
+            ));
+        }
+    }
+    out
 }
 
 /// A ray aimed at a known surface point.

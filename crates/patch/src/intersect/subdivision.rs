@@ -1416,73 +1416,44 @@ mod tests {
         );
     }
 
-    /// Rays leaving the teapot's patches at grazing angles (2–17° above the tangent plane,
-    /// origin offset by twice the hit's error bound as the renderer offsets it) find where
-    /// they meet the same patch again, on its concave parts, as the independent oracle
-    /// does: the first Newton from the leaf's start converges back to the point they leave,
-    /// behind the origin, and the second crossing lies across a fold from it.
+    /// Rays leaving the teapot's patches at grazing angles find where they meet the same
+    /// patch again, on its concave parts, as the oracle on a fine split does
+    /// ([`crate::test_util::grazing_rays_leaving_the_teapot`]): there the first Newton from
+    /// the leaf's start converges back to the point the ray leaves, behind its origin, and
+    /// the second crossing lies across a fold from it. (Before the twin search for this case,
+    /// the restarts from the leaf's quarter points missed re-hits, the first at t = 0.011.)
     #[test]
     fn grazing_rays_leaving_a_patch_find_where_they_meet_it_again() {
-        let teapot = crate::test_util::load_asset("teapot");
-        let bounds = crate::test_util::model_bounds(&teapot);
-        let rays = crate::test_util::random_rays(&bounds, 1000, 41);
-        let mut rng = crate::test_util::Rng::new(43);
-        let (mut leaving_rays, mut rehits) = (0, 0);
-        for patch in &teapot {
-            let s = SubdivisionIntersector::new(patch, DEFAULT_TOLERANCE);
-            // 128×128 sub-patches: a coarser oracle converges back to the point left too.
-            let oracle = crate::test_util::Oracle::with_depth(std::slice::from_ref(patch), 7);
-            for ray in &rays {
-                let frame = RayFrame::new(ray).unwrap();
-                let Some(root) =
-                    closest_over_sub_patches(&s, &frame, s.depth(), &mut Work::default())
-                else {
-                    continue;
-                };
-                let hit = s.hit_from_root(&root);
-                let side = if hit.normal.dot(ray.dir) < 0.0 {
-                    hit.normal
-                } else {
-                    -hit.normal
-                };
-                // A tangent direction, tilted towards the side the ray leaves by 0.03–0.3
-                // (cos θ with the normal).
-                let tangent = side.cross(rng.unit_vector()).normalize();
-                let w = (tangent + (0.03 + 0.27 * rng.next_f64()) * side).normalize();
-                let origin = hit.point + 2.0 * hit.error.dot(side.abs()) * side;
-                let leaving = Ray::new(origin, w);
-                let out = RayFrame::new(&leaving).unwrap();
-                let point = LeavingPoint {
-                    u: hit.u,
-                    v: hit.v,
-                    cos_incidence: hit.normal.dot(w),
-                };
-                let expected = oracle.intersect(&leaving);
-                let found = closest_skipping(
-                    &s,
-                    &out,
-                    s.depth(),
-                    true,
-                    Some(&point),
-                    &mut Work::default(),
-                );
-                match (expected, found) {
-                    (None, None) => {}
-                    (Some(a), Some(b)) => {
-                        assert!((a.t - b.t).abs() <= 1e-7 * (1.0 + a.t), "{a:?} vs {b:?}");
-                        rehits += 1;
-                    }
-                    _ => {
-                        panic!("oracle {expected:?}, found {found:?}, leaving {point:?} along {w}")
-                    }
+        let intersectors: Vec<SubdivisionIntersector> = crate::test_util::load_asset("teapot")
+            .iter()
+            .map(|p| SubdivisionIntersector::new(p, DEFAULT_TOLERANCE))
+            .collect();
+        let rays = crate::test_util::grazing_rays_leaving_the_teapot(|patch, ray| {
+            let s = &intersectors[patch];
+            let frame = RayFrame::new(ray)?;
+            let root = closest_over_sub_patches(s, &frame, s.depth(), &mut Work::default())?;
+            Some(s.hit_from_root(&root))
+        });
+        let mut rehits = 0;
+        for (patch, g) in &rays {
+            let s = &intersectors[*patch];
+            let frame = RayFrame::new(&g.ray).unwrap();
+            let leaving = Some(&g.leaving);
+            let found = closest_skipping(s, &frame, s.depth(), true, leaving, &mut Work::default());
+            match (g.expected, found) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    assert!((a.t - b.t).abs() <= 1e-7 * (1.0 + a.t), "{a:?} vs {b:?}");
+                    rehits += 1;
                 }
-                leaving_rays += 1;
+                (a, b) => panic!("oracle {a:?}, found {b:?}, for {g:?}"),
             }
         }
-        eprintln!("{leaving_rays} rays, {rehits} hits");
+        // Measured: 1 252 rays, 306 hits.
         assert!(
-            leaving_rays > 1000 && rehits > 50,
-            "{leaving_rays} rays, {rehits} hits"
+            rays.len() > 1000 && rehits > 50,
+            "{} rays, {rehits} hits",
+            rays.len()
         );
     }
 
