@@ -1,5 +1,5 @@
 //! `patchtrace compare`: render one view per intersection method — primary rays through the
-//! pixel centres, one per pixel — and report speed, memory, work per ray and accuracy against
+//! pixel centres, one per pixel, in the renderer's packets (`trace_pixel_centres`) — and report speed, memory, work per ray and accuracy against
 //! a reference, as a table (or JSON) plus heat maps and difference images.
 //!
 //! The default reference is `patchtrace_patch::test_util::Oracle`: an f64 solve that shares
@@ -19,8 +19,9 @@ use glam::{DVec2, DVec3};
 use patchtrace_patch::test_util::Oracle;
 use patchtrace_patch::{Ray, Work};
 use patchtrace_render::integrator::heat_color;
+use patchtrace_render::render::PACKET_HEIGHT;
 use patchtrace_render::scene::deform::deformation_error;
-use patchtrace_render::{Accel, AccelOptions, Method, Scene};
+use patchtrace_render::{Accel, AccelOptions, Method, Scene, trace_pixel_centres};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -324,17 +325,21 @@ fn trace_method(
             let accel = Accel::build(&scene.objects, &options, reach);
             let build = build_start.elapsed().as_secs_f64();
             let start = Instant::now();
-            let pixels: Vec<PixelHit> = (0..h)
+            // Bands of the renderer's packet rows, traced in its packets.
+            let band = PACKET_HEIGHT as u32;
+            let pixels: Vec<PixelHit> = (0..h.div_ceil(band))
                 .into_par_iter()
-                .flat_map_iter(|y| {
-                    let accel = &accel;
-                    (0..w).map(move |x| {
-                        let mut work = Work::default();
-                        let hit = accel
-                            .intersect(&primary_ray(scene, x, y), &mut work)
-                            .map(|s| (s.t, s.shading_normal));
-                        PixelHit { hit, work }
-                    })
+                .flat_map_iter(|b| {
+                    let rows = b * band..((b + 1) * band).min(h);
+                    let mut pixels = vec![PixelHit::default(); rows.len() * w as usize];
+                    let first = rows.start;
+                    trace_pixel_centres(&accel, &scene.camera, rows, |x, y, _, hit, work| {
+                        pixels[((y - first) * w + x) as usize] = PixelHit {
+                            hit: hit.map(|s| (s.t, s.shading_normal)),
+                            work: *work,
+                        };
+                    });
+                    pixels
                 })
                 .collect();
             let render = start.elapsed().as_secs_f64();

@@ -9,7 +9,7 @@ use patchtrace_patch::{Ray, Work, all_finite};
 use rayon::prelude::*;
 
 use crate::accel::{Accel, SurfaceHit};
-use crate::camera::Footprint;
+use crate::camera::{Camera, Footprint};
 use crate::film::{Aov, Film};
 use crate::integrator::{Context, IntegratorKind, heat_color};
 use crate::material::Color;
@@ -25,7 +25,7 @@ const TILE: u32 = 16;
 /// subdivision 1 378 / 1 352 / 1 374, clipping 1 716 / 1 689 / 1 719 (8×8 with 64-bit ray
 /// masks, which cost 8×4 +72).
 const PACKET_WIDTH: usize = 8;
-const PACKET_HEIGHT: usize = 4;
+pub const PACKET_HEIGHT: usize = 4;
 const PACKET: usize = PACKET_WIDTH * PACKET_HEIGHT;
 const _: () = assert!(
     (TILE as usize).is_multiple_of(PACKET_WIDTH) && (TILE as usize).is_multiple_of(PACKET_HEIGHT)
@@ -84,6 +84,40 @@ pub fn render(scene: &Scene, accel: &Accel, options: &RenderOptions) -> (Film, R
     let mut film = new_film(scene, options);
     let counters = render_into(scene, accel, options, &mut film);
     (film, counters)
+}
+
+/// Traces the rays through the pixel centres of rows `rows` of `camera`'s image (the
+/// renderer's one-sample rays) in the renderer's packets: blocks of PACKET_WIDTH ×
+/// [`PACKET_HEIGHT`] pixels from the top left of the rows, clipped to the image, which are
+/// the renderer's blocks where `rows` starts at a multiple of [`PACKET_HEIGHT`]. Calls
+/// `found(x, y, hit, work)` for every pixel, block by block. For callers that measure the
+/// camera rays alone (`patchtrace compare`) and the tests that check the render loop.
+pub fn trace_pixel_centres(
+    accel: &Accel,
+    camera: &Camera,
+    rows: std::ops::Range<u32>,
+    mut found: impl FnMut(u32, u32, &Ray, Option<&SurfaceHit>, &Work),
+) {
+    let (w, h) = (PACKET_WIDTH as u32, PACKET_HEIGHT as u32);
+    let rows = rows.start..rows.end.min(camera.height);
+    for by in rows.clone().step_by(PACKET_HEIGHT) {
+        for bx in (0..camera.width).step_by(PACKET_WIDTH) {
+            let mut pixels = [(0, 0); PACKET];
+            let mut n = 0;
+            for y in by..(by + h).min(rows.end) {
+                for x in bx..(bx + w).min(camera.width) {
+                    pixels[n] = (x, y);
+                    n += 1;
+                }
+            }
+            let rays: [Ray; PACKET] =
+                std::array::from_fn(|k| camera.ray(pixels[k].0, pixels[k].1, DVec2::splat(0.5)));
+            accel.intersect_packet(&rays[..n], |k, hit, work| {
+                let (x, y) = pixels[k];
+                found(x, y, &rays[k], hit, work);
+            });
+        }
+    }
 }
 
 /// The pixels rendered, `[x0, x1, y0, y1]`: the crop window, or the camera's whole image.
@@ -605,37 +639,22 @@ material = "porcelain"
                 } else {
                     1.0
                 };
-                // The packets: blocks of PACKET_WIDTH × PACKET_HEIGHT pixels from the top
-                // left (the tiles' sides are multiples of both), clipped to the image, row
-                // by row.
-                let (w, h) = (PACKET_WIDTH as u32, PACKET_HEIGHT as u32);
-                for by in (0..camera.height).step_by(PACKET_HEIGHT) {
-                    for bx in (0..camera.width).step_by(PACKET_WIDTH) {
-                        let pixels: Vec<(u32, u32)> = (by..(by + h).min(camera.height))
-                            .flat_map(|y| (bx..(bx + w).min(camera.width)).map(move |x| (x, y)))
-                            .collect();
-                        let rays: Vec<Ray> = pixels
-                            .iter()
-                            .map(|&(x, y)| camera.ray(x, y, DVec2::splat(0.5)))
-                            .collect();
-                        accel.intersect_packet(&rays, |k, hit, work| {
-                            let (x, y) = pixels[k];
-                            let mut aov = Aov::default();
-                            aov.record(hit);
-                            aov.cost = work.total() as f32;
-                            let sampler = &mut Sampler::new(x, y, 0, options.seed);
-                            let mut ignored = RenderCounters::default();
-                            let c = ctx.sample(&rays[k], hit, work, sampler, &mut ignored);
-                            assert!(c.is_finite());
-                            let i = film.index(x, y);
-                            let bits = |c: Color| c.to_array().map(f64::to_bits);
-                            let expected = (Color::ZERO + c) * scale;
-                            let at = format!("{method:?} {kind:?} ({x}, {y})");
-                            assert_eq!(bits(film.color[i]), bits(expected), "{at}");
-                            assert_eq!(film.aov[i], aov, "{at}");
-                        });
-                    }
-                }
+                // The packets of `trace_pixel_centres`, built apart from the render loop's.
+                trace_pixel_centres(&accel, camera, 0..camera.height, |x, y, ray, hit, work| {
+                    let mut aov = Aov::default();
+                    aov.record(hit);
+                    aov.cost = work.total() as f32;
+                    let sampler = &mut Sampler::new(x, y, 0, options.seed);
+                    let mut ignored = RenderCounters::default();
+                    let c = ctx.sample(ray, hit, work, sampler, &mut ignored);
+                    assert!(c.is_finite());
+                    let i = film.index(x, y);
+                    let bits = |c: Color| c.to_array().map(f64::to_bits);
+                    let expected = (Color::ZERO + c) * scale;
+                    let at = format!("{method:?} {kind:?} ({x}, {y})");
+                    assert_eq!(bits(film.color[i]), bits(expected), "{at}");
+                    assert_eq!(film.aov[i], aov, "{at}");
+                });
             }
         }
     }
