@@ -14,6 +14,7 @@ pub mod intersect;
 mod lanes;
 mod parameterization;
 mod patch;
+pub mod taylor;
 mod tessellate;
 pub mod test_util;
 mod topology;

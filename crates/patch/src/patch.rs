@@ -16,6 +16,7 @@ use glam::{DAffine3, DVec3};
 use crate::basis::bezier_to_monomial;
 use crate::curve::{de_casteljau_with_second_derivative, elevate_curve, subsegment_curve};
 use crate::lanes::F64x2;
+use crate::taylor::TaylorBicubic;
 use crate::{Aabb, binomial};
 // The curve routines live in `curve.rs`; re-exported here for existing `crate::patch::` paths.
 pub(crate) use crate::curve::{de_casteljau, de_casteljau_with_derivative, split_curve};
@@ -47,6 +48,9 @@ pub struct BezierPatch {
     degree_u: usize,
     degree_v: usize,
     points: Vec<DVec3>,
+    /// A bicubic patch's Taylor form, which [`Self::eval_derivatives`] evaluates (derived
+    /// from `points`, so equal patches have equal forms).
+    taylor: Option<Box<TaylorBicubic>>,
 }
 
 /// Value and first partial derivatives of a patch at one (u, v).
@@ -88,11 +92,26 @@ impl BezierPatch {
             (degree_u + 1) * (degree_v + 1),
             "wrong point count"
         );
+        let taylor = points
+            .first_chunk::<16>()
+            .filter(|_| degree_u == 3 && degree_v == 3)
+            .map(|net| Box::new(TaylorBicubic::new(net)));
         Self {
             degree_u,
             degree_v,
             points,
+            taylor,
         }
+    }
+
+    /// The bytes this patch holds on the heap: its control points and, for a bicubic patch,
+    /// its Taylor form.
+    pub fn heap_bytes(&self) -> usize {
+        std::mem::size_of_val(self.points.as_slice())
+            + self
+                .taylor
+                .as_ref()
+                .map_or(0, |_| std::mem::size_of::<TaylorBicubic>())
     }
 
     /// Builds a patch from a function of the line `i` and position `j`.
@@ -154,11 +173,12 @@ impl BezierPatch {
 
     /// S(u, v) with ∂S/∂u and ∂S/∂v.
     ///
-    /// Patches of degree ≤ 3 in both directions (the tea set, the renderer's bilinear
-    /// ground) are summed in the explicit Bernstein basis ([`Self::low_degree_sums`]; bicubic
-    /// ones in SIMD lanes, [`Self::bicubic_sums`]), several times faster than de Casteljau,
+    /// Bicubic patches (the tea set) are evaluated in their Taylor form
+    /// ([`crate::taylor::TaylorBicubic`], within its own bounds). Other patches of degree ≤ 3
+    /// in both directions (the renderer's bilinear ground) are summed in the explicit
+    /// Bernstein basis ([`Self::low_degree_sums`]), several times faster than de Casteljau,
     /// which handles every other degree. Both stay within the bounds of
-    /// `first_derivative_error` and of `newton::NewtonTolerance::eval_error`: a basis value
+    /// `first_derivative_error` and of [`Self::eval_error`]: a basis value
     /// Bⱼⁿ or dBⱼⁿ/du (n ≤ 3) carries ≤ 5 roundings, a product of two ≤ 11, and the
     /// (m + 1)(n + 1)-term sum adds (m + 1)(n + 1) − 1, against the 3(m + n) + 2 levels of
     /// de Casteljau, on the same Σ|dBⱼⁿ| ≤ 2n scale.
@@ -250,10 +270,19 @@ impl BezierPatch {
         d
     }
 
-    /// The bicubic case of [`Self::eval_derivatives`]: [`Self::bicubic_sums`] without the
-    /// second derivatives.
+    /// The bicubic case of [`Self::eval_derivatives`]: the Taylor form (callgrind, render
+    /// loop of the 1024×768 bench view: subdivision 1 334 → 1 203 instructions per camera
+    /// ray, clipping 1 358 → 1 247), or [`Self::bicubic_sums`] without the second
+    /// derivatives.
     #[inline(never)]
     fn eval_derivatives_bicubic(&self, u: f64, v: f64) -> PatchPoint {
+        if let Some(d) = self
+            .taylor
+            .as_ref()
+            .and_then(|taylor| taylor.eval_derivatives(u, v))
+        {
+            return d;
+        }
         let Some(d) = self.bicubic_sums::<false>(u, v) else {
             // Unreachable: a bicubic patch has 16 points.
             return self.eval_derivatives_de_casteljau(u, v);
@@ -438,7 +467,27 @@ impl BezierPatch {
     fn first_derivative_error(&self) -> (f64, f64) {
         let g = crate::gamma(3 * (self.degree_u + self.degree_v) as u32 + 2);
         let scale = 2.0 * g * self.max_point_norm() * 3f64.sqrt();
-        (self.degree_u as f64 * scale, self.degree_v as f64 * scale)
+        let sums = (self.degree_u as f64 * scale, self.degree_v as f64 * scale);
+        if self.taylor.is_some() {
+            // Per coordinate, for coordinates of magnitude ≤ max‖P‖; √3 for the norm.
+            let e = crate::taylor::derivative_error(self.max_point_norm()) * 3f64.sqrt();
+            return (sums.0.max(e), sums.1.max(e));
+        }
+        sums
+    }
+
+    /// A bound per coordinate on the rounding error of [`Self::eval_derivatives`]'s point,
+    /// for coordinates of magnitude ≤ `magnitude` (per axis): γₖ·magnitude with
+    /// k = 3(m + n) + 1 + (m + 1)(n + 1), which covers de Casteljau and the Bernstein sums on
+    /// [0, 1]², and for bicubic patches the larger bound of their Taylor form
+    /// ([`crate::taylor::point_error`]).
+    pub fn eval_error(&self, magnitude: DVec3) -> DVec3 {
+        let levels = (self.degree_u + self.degree_v) as u32;
+        let sums = crate::gamma(3 * levels + 1 + self.points.len() as u32) * magnitude;
+        if self.taylor.is_some() {
+            return sums.max(magnitude * (crate::taylor::point_error(1.0)));
+        }
+        sums
     }
 
     /// The limit normal from the interior by the expansion N(s) = Σ Nᵣ sʳ (see
@@ -929,7 +978,10 @@ mod tests {
             assert!((a.du - b.du).length() < 1e-12 && (a.dv - b.dv).length() < 1e-12);
             let a2 = patch.eval_second_derivatives(u, v);
             let b2 = patch.eval_second_derivatives_de_casteljau(u, v);
-            assert_eq!((a2.point, a2.du, a2.dv), (a.point, a.du, a.dv));
+            // The Taylor form (first derivatives) and the Bernstein sums (second) agree
+            // within their rounding.
+            assert!((a2.point - a.point).length() < 1e-13);
+            assert!((a2.du - a.du).length() < 1e-12 && (a2.dv - a.dv).length() < 1e-12);
             for (x, y) in [(a2.duu, b2.duu), (a2.duv, b2.duv), (a2.dvv, b2.dvv)] {
                 assert!((x - y).length() < 1e-11, "{x} vs {y}");
             }
@@ -959,7 +1011,10 @@ mod tests {
                     let (u, v) = (2.0 * rng.next_f64() - 0.5, 2.0 * rng.next_f64() - 0.5);
                     let a = p.eval_second_derivatives(u, v);
                     let b = p.eval_second_derivatives_de_casteljau(u, v);
-                    let first = p.eval_derivatives(u, v);
+                    // The sums' first derivatives are the same with or without the second
+                    // (bicubic patches evaluate them in the Taylor form: see
+                    // `taylor_form_is_the_patch_within_its_bound`).
+                    let first = p.low_degree_sums::<false>(u, v);
                     assert_eq!((first.point, first.du, first.dv), (a.point, a.du, a.dv));
                     for (x, y, scale) in [
                         (a.point, b.point, 1.0),
@@ -1006,7 +1061,8 @@ mod tests {
         for p in &patches {
             for &(u, v) in &params {
                 let r = p.low_degree_sums::<true>(u, v);
-                let (d, d2) = (p.eval_derivatives(u, v), p.eval_second_derivatives(u, v));
+                let d = p.bicubic_sums::<false>(u, v).unwrap();
+                let d2 = p.eval_second_derivatives(u, v);
                 assert_eq!(
                     bits(&[d.point, d.du, d.dv]),
                     bits(&[r.point, r.du, r.dv]),
@@ -1259,17 +1315,22 @@ mod tests {
             let d = p.eval_derivatives_de_casteljau(u, v);
             let d2 = p.eval_second_derivatives_de_casteljau(u, v);
             prop_assert_eq!((d.point, d.du, d.dv), (d2.point, d2.du, d2.dv));
-            // The bicubic fast path agrees within both evaluations' bounds.
+            // The fast path (the Taylor form for bicubic patches) agrees within both
+            // evaluations' bounds.
             let fast = p.eval_derivatives(u, v);
             let (e_du, e_dv) = p.first_derivative_error();
-            prop_assert!((fast.point - d.point).length() <= 2.0 * b + 1e-14);
+            let magnitude = p.points().iter().fold(DVec3::ZERO, |m, q| m.max(q.abs()));
+            let fast_bound = b + p.eval_error(magnitude).length();
+            prop_assert!((fast.point - d.point).length() <= fast_bound + 1e-14);
             prop_assert!((fast.du - d.du).length() <= 2.0 * e_du + 1e-14);
             prop_assert!((fast.dv - d.dv).length() <= 2.0 * e_dv + 1e-14);
-            // And for the second derivatives: the same first ones bit for bit, second ones
-            // within twice the bound of a second difference (four values of error ≤ b each)
-            // scaled by the degree factor m(m − 1), mn or n(n − 1).
+            // And for the second derivatives: the same first ones up to both bounds, second
+            // ones within twice the bound of a second difference (four values of error ≤ b
+            // each) scaled by the degree factor m(m − 1), mn or n(n − 1).
             let fast2 = p.eval_second_derivatives(u, v);
-            prop_assert_eq!((fast.point, fast.du, fast.dv), (fast2.point, fast2.du, fast2.dv));
+            prop_assert!((fast.point - fast2.point).length() <= fast_bound + b + 1e-14);
+            prop_assert!((fast.du - fast2.du).length() <= 2.0 * e_du + 1e-14);
+            prop_assert!((fast.dv - fast2.dv).length() <= 2.0 * e_dv + 1e-14);
             let (m, n) = (p.degree_u() as f64, p.degree_v() as f64);
             let e2 = |factor: f64| 2.0 * 4.0 * factor * b + 1e-13;
             prop_assert!((fast2.duu - d2.duu).length() <= e2(m * (m - 1.0)));

@@ -1370,7 +1370,7 @@ impl PatchIntersector for ClippingIntersector {
     }
 
     fn bytes(&self) -> usize {
-        std::mem::size_of::<Self>() + std::mem::size_of_val(self.patch.points())
+        std::mem::size_of::<Self>() + self.patch.heap_bytes()
     }
 }
 

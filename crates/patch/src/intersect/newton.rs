@@ -207,11 +207,12 @@ pub struct NewtonTolerance {
     /// `tolerance · diagonal`, but never below the rounding floor of f (else the iteration
     /// could never converge far from the origin).
     pub residual: f64,
-    /// Per-axis bound on the rounding error of evaluating S(u, v), by de Casteljau or by the
-    /// bicubic Bernstein sum of [`BezierPatch::eval_derivatives`]: γ_k · max |Pᵢⱼ| per axis with
-    /// k = 3(m + n) + 1 + (m + 1)(n + 1), which covers both (de Casteljau: m + n levels of
-    /// one lerp, three operations, of values bounded by the largest control point; the sum:
-    /// ≤ 9 operations per basis product and (m + 1)(n + 1) − 1 additions).
+    /// Per-axis bound on the rounding error of evaluating S(u, v) by
+    /// [`BezierPatch::eval_derivatives`] ([`BezierPatch::eval_error`]): γ_k · max |Pᵢⱼ| per
+    /// axis with k = 3(m + n) + 1 + (m + 1)(n + 1) for de Casteljau and the Bernstein sums
+    /// (m + n levels of one lerp, three operations, of values bounded by the largest control
+    /// point; ≤ 9 operations per basis product and (m + 1)(n + 1) − 1 additions), and the
+    /// Taylor form's γ₂₀·324·max |Pᵢⱼ| for bicubic patches ([`crate::taylor`]).
     pub eval_error: DVec3,
     /// γ of the operations in f(u, v) beyond evaluating S: a subtraction and a 3-term dot
     /// product.
@@ -228,8 +229,7 @@ impl NewtonTolerance {
             .iter()
             .fold(DVec3::ZERO, |m, p| m.max(p.abs()));
         let levels = (patch.degree_u() + patch.degree_v()) as u32;
-        let terms = patch.points().len() as u32;
-        let eval_error = crate::gamma(3 * levels + 1 + terms) * magnitude;
+        let eval_error = patch.eval_error(magnitude);
         let diagonal = patch.bounds().diagonal();
         let tolerance = if tolerance.is_finite() {
             tolerance.max(0.0)
@@ -661,11 +661,12 @@ mod tests {
         let hit = hit_from_root(&patch, &tol, &root);
         assert!((hit.normal - DVec3::Z).length() < 1e-12);
         // The bound covers twice the convergence radius tolerance · diagonal (√2 here) and
-        // little more: the residual is ~0 on a plane and rounding is ~1e-15.
+        // little more: the residual is ~0 on a plane, and the evaluation's rounding bound
+        // (the Taylor form's, 8e-14 for coordinates ≤ 1) is all the rest.
         let radius = 1e-12 * 2f64.sqrt();
         assert!(hit.error.min_element() >= 2.0 * radius, "{:?}", hit.error);
         assert!(
-            hit.error.max_element() < 2.0 * radius + 1e-14,
+            hit.error.max_element() < 2.0 * radius + tol.eval_error.max_element() + 1e-14,
             "{:?}",
             hit.error
         );

@@ -1103,7 +1103,7 @@ impl PatchIntersector for SubdivisionIntersector {
             + self.corners.capacity() * std::mem::size_of::<[f32; 3]>()
             + self.leaf_radius.capacity() * std::mem::size_of::<f32>()
             + self.normal_cones.capacity() * std::mem::size_of::<[f32; 4]>()
-            + std::mem::size_of_val(self.patch.points())
+            + self.patch.heap_bytes()
     }
 }
 
