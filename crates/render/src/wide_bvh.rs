@@ -260,18 +260,22 @@ impl BoxPacket {
         };
         // Every lane starts as the first ray, so that lanes without a ray of their own (whose
         // t_max stays −∞: they enter no box) change no bound below.
-        packet.origin = [first.origin.map(Vec4::splat); GROUPS];
-        packet.inv_dir = [first.inv_dir.map(Vec4::splat); GROUPS];
+        // Lane by lane into plain arrays: indexing a `Vec4` by a lane number is a jump table,
+        // whose jumps were mispredicted ~15 times per packet (callgrind --branch-sim).
+        let mut origin = [first.origin.map(|x| [x; 4]); GROUPS];
+        let mut inv_dir = [first.inv_dir.map(|x| [x; 4]); GROUPS];
         for (r, ray) in rays.iter().enumerate() {
             if let Some((ray, t_max)) = prepare(ray) {
                 for axis in 0..3 {
-                    packet.origin[r / 4][axis][r % 4] = ray.origin[axis];
-                    packet.inv_dir[r / 4][axis][r % 4] = ray.inv_dir[axis];
+                    origin[r / 4][axis][r % 4] = ray.origin[axis];
+                    inv_dir[r / 4][axis][r % 4] = ray.inv_dir[axis];
                 }
                 packet.t_max[r] = t_max;
                 packet.valid |= 1 << r;
             }
         }
+        packet.origin = origin.map(|group| group.map(Vec4::from_array));
+        packet.inv_dir = inv_dir.map(|group| group.map(Vec4::from_array));
         // The ranges, four lanes at a time; −∞ marks a lane without a ray.
         let (mut t_least, mut t_greatest) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
         let (mut inv_min, mut inv_max) = ([Vec4::INFINITY; 3], [Vec4::NEG_INFINITY; 3]);
