@@ -258,29 +258,27 @@ pub fn random_rays(bounds: &Aabb, count: usize, seed: u64) -> Vec<Ray> {
         .collect()
 }
 
-/// A ray leaving a surface point at a grazing angle, with the point it leaves and the
-/// oracle's closest hit along it.
-#[derive(Clone, Copy, Debug)]
-pub struct GrazingRay {
-    pub ray: Ray,
-    pub leaving: LeavingPoint,
-    pub expected: Option<OracleHit>,
-}
-
-/// Rays leaving each teapot patch at grazing angles, 2–17° above the tangent plane (cos θ
-/// with the normal 0.03–0.3), from the hits `first_hit(patch index, ray)` of 1 000 random
-/// rays, their origins offset by twice the hit's error bound as the renderer offsets
-/// them; each with the closest hit of the oracle on a 128×128 split of its patch (a coarser
-/// oracle converges back to the point left, as Newton from a coarse cell's starts does).
-/// On the teapot's concave parts such a ray meets its own patch again close by: the case of
-/// a first root behind the ray's origin with a second one across a fold.
-pub fn grazing_rays_leaving_the_teapot(
+/// Checks a method on rays leaving each teapot patch at grazing angles, 2–17° above the
+/// tangent plane (cos θ with the normal 0.03–0.3), from the hits `first_hit(patch index,
+/// ray)` of 1 000 random rays, their origins offset by twice the hit's error bound as the
+/// renderer offsets them: `leave(patch index, ray, point left)`, the t of the ray's closest
+/// hit on its own patch, must be the oracle's within 1e-7 relative, hit or miss alike. The
+/// oracle splits the patch 128×128 (a coarser one converges back to the point left, as
+/// Newton from a coarse cell's starts does). On the teapot's concave parts such a ray meets
+/// its own patch again close by: a first root behind the ray's origin with a second one
+/// across a fold. Measured: 1 252 rays, 306 of them meeting their patch again; at least 1 000
+/// and 50 are required.
+///
+/// # Panics
+/// Where the method and the oracle disagree.
+pub fn assert_grazing_rays_meet_the_teapot_again(
     mut first_hit: impl FnMut(usize, &Ray) -> Option<PatchHit>,
-) -> Vec<(usize, GrazingRay)> {
+    mut leave: impl FnMut(usize, &Ray, &LeavingPoint) -> Option<f64>,
+) {
     let teapot = load_asset("teapot");
     let rays = random_rays(&model_bounds(&teapot), 1000, 41);
     let mut rng = Rng::new(43);
-    let mut out = Vec::new();
+    let (mut leaving_rays, mut rehits) = (0, 0);
     for (index, patch) in teapot.iter().enumerate() {
         let oracle = Oracle::with_depth(std::slice::from_ref(patch), 7);
         for ray in &rays {
@@ -301,18 +299,25 @@ pub fn grazing_rays_leaving_the_teapot(
                 v: hit.v,
                 cos_incidence: hit.normal.dot(w),
             };
-            let expected = oracle.intersect(&ray);
-            out.push((
-                index,
-                GrazingRay {
-                    ray,
-                    leaving,
-                    expected,
-                },
-            ));
+            let expected = oracle.intersect(&ray).map(|h| h.t);
+            match (expected, leave(index, &ray, &leaving)) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    assert!(
+                        (a - b).abs() <= 1e-7 * (1.0 + a),
+                        "t {a} vs {b} for {ray:?}"
+                    );
+                    rehits += 1;
+                }
+                (a, b) => panic!("oracle {a:?}, found {b:?}, for {ray:?} leaving {leaving:?}"),
+            }
+            leaving_rays += 1;
         }
     }
-    out
+    assert!(
+        leaving_rays > 1000 && rehits > 50,
+        "{leaving_rays} rays, {rehits} hits"
+    );
 }
 
 /// A ray aimed at a known surface point.

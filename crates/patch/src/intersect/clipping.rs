@@ -1939,40 +1939,25 @@ mod tests {
 
     /// Rays leaving the teapot's patches at grazing angles find where they meet the same
     /// patch again, on its concave parts, as the oracle on a fine split does
-    /// ([`crate::test_util::grazing_rays_leaving_the_teapot`]).
+    /// ([`crate::test_util::assert_grazing_rays_meet_the_teapot_again`]).
     #[test]
     fn grazing_rays_leaving_a_patch_find_where_they_meet_it_again() {
         let pieces: Vec<ClippingIntersector> = crate::test_util::load_asset("teapot")
             .iter()
             .map(|p| ClippingIntersector::new(p, DEFAULT_TOLERANCE))
             .collect();
-        let rays = crate::test_util::grazing_rays_leaving_the_teapot(|patch, ray| {
-            let frame = RayFrame::new(ray)?;
-            pieces[patch].intersect_in_frame(&frame, false, &mut Work::default())
-        });
-        let mut rehits = 0;
-        for (patch, g) in &rays {
-            let frame = RayFrame::new(&g.ray).unwrap();
-            let found = pieces[*patch].intersect_in_frame_leaving(
-                &frame,
-                Some(&g.leaving),
-                false,
-                &mut Work::default(),
-            );
-            match (g.expected, found) {
-                (None, None) => {}
-                (Some(a), Some(b)) => {
-                    assert!((a.t - b.t).abs() <= 1e-7 * (1.0 + a.t), "{a:?} vs {b:?}");
-                    rehits += 1;
-                }
-                (a, b) => panic!("oracle {a:?}, found {b:?}, for {g:?}"),
-            }
-        }
-        // Measured: 1 252 rays, 306 hits.
-        assert!(
-            rays.len() > 1000 && rehits > 50,
-            "{} rays, {rehits} hits",
-            rays.len()
+        crate::test_util::assert_grazing_rays_meet_the_teapot_again(
+            |patch, ray| {
+                let frame = RayFrame::new(ray)?;
+                pieces[patch].intersect_in_frame(&frame, false, &mut Work::default())
+            },
+            |patch, ray, leaving| {
+                let frame = RayFrame::new(ray)?;
+                let work = &mut Work::default();
+                let hit =
+                    pieces[patch].intersect_in_frame_leaving(&frame, Some(leaving), false, work);
+                hit.map(|h| h.t)
+            },
         );
     }
 

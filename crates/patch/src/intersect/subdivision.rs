@@ -1418,42 +1418,31 @@ mod tests {
 
     /// Rays leaving the teapot's patches at grazing angles find where they meet the same
     /// patch again, on its concave parts, as the oracle on a fine split does
-    /// ([`crate::test_util::grazing_rays_leaving_the_teapot`]): there the first Newton from
-    /// the leaf's start converges back to the point the ray leaves, behind its origin, and
-    /// the second crossing lies across a fold from it. (Before the twin search for this case,
-    /// the restarts from the leaf's quarter points missed re-hits, the first at t = 0.011.)
+    /// ([`crate::test_util::assert_grazing_rays_meet_the_teapot_again`]): there the first
+    /// Newton from the leaf's start converges back to the point the ray leaves, behind its
+    /// origin, and the second crossing lies across a fold from it. (Before the twin search
+    /// for this case, the restarts from the leaf's quarter points missed re-hits, the first
+    /// at t = 0.011.)
     #[test]
     fn grazing_rays_leaving_a_patch_find_where_they_meet_it_again() {
         let intersectors: Vec<SubdivisionIntersector> = crate::test_util::load_asset("teapot")
             .iter()
             .map(|p| SubdivisionIntersector::new(p, DEFAULT_TOLERANCE))
             .collect();
-        let rays = crate::test_util::grazing_rays_leaving_the_teapot(|patch, ray| {
-            let s = &intersectors[patch];
-            let frame = RayFrame::new(ray)?;
-            let root = closest_over_sub_patches(s, &frame, s.depth(), &mut Work::default())?;
-            Some(s.hit_from_root(&root))
-        });
-        let mut rehits = 0;
-        for (patch, g) in &rays {
-            let s = &intersectors[*patch];
-            let frame = RayFrame::new(&g.ray).unwrap();
-            let leaving = Some(&g.leaving);
-            let found = closest_skipping(s, &frame, s.depth(), true, leaving, &mut Work::default());
-            match (g.expected, found) {
-                (None, None) => {}
-                (Some(a), Some(b)) => {
-                    assert!((a.t - b.t).abs() <= 1e-7 * (1.0 + a.t), "{a:?} vs {b:?}");
-                    rehits += 1;
-                }
-                (a, b) => panic!("oracle {a:?}, found {b:?}, for {g:?}"),
-            }
-        }
-        // Measured: 1 252 rays, 306 hits.
-        assert!(
-            rays.len() > 1000 && rehits > 50,
-            "{} rays, {rehits} hits",
-            rays.len()
+        crate::test_util::assert_grazing_rays_meet_the_teapot_again(
+            |patch, ray| {
+                let s = &intersectors[patch];
+                let frame = RayFrame::new(ray)?;
+                let root = closest_over_sub_patches(s, &frame, s.depth(), &mut Work::default())?;
+                Some(s.hit_from_root(&root))
+            },
+            |patch, ray, leaving| {
+                let s = &intersectors[patch];
+                let frame = RayFrame::new(ray)?;
+                let work = &mut Work::default();
+                let root = closest_skipping(s, &frame, s.depth(), true, Some(leaving), work);
+                root.map(|r| r.t)
+            },
         );
     }
 
