@@ -271,9 +271,9 @@ impl BezierPatch {
     }
 
     /// The bicubic case of [`Self::eval_derivatives`]: the Taylor form (callgrind, render
-    /// loop of the 1024×768 bench view: subdivision 1 334 → 1 203 instructions per camera
-    /// ray, clipping 1 358 → 1 247), or [`Self::bicubic_sums`] without the second
-    /// derivatives.
+    /// loop of the 1024×768 bench view: subdivision 1 334 → 1 219 instructions per camera
+    /// ray, clipping 1 358 → 1 260), or beyond its reach [`Self::bicubic_sums`] without the
+    /// second derivatives.
     #[inline(never)]
     fn eval_derivatives_bicubic(&self, u: f64, v: f64) -> PatchPoint {
         if let Some(d) = self
