@@ -1,6 +1,7 @@
 //! `patchtrace compare`: render one view per intersection method — primary rays through the
-//! pixel centres, one per pixel, in the renderer's packets (`trace_pixel_centres`) — and report speed, memory, work per ray and accuracy against
-//! a reference, as a table (or JSON) plus heat maps and difference images.
+//! pixel centres, one per pixel, in the renderer's packets (`trace_pixel_centres`) — and
+//! report speed, memory, work per ray and accuracy against a reference, as a table (or JSON)
+//! plus heat maps and difference images.
 //!
 //! The default reference is `patchtrace_patch::test_util::Oracle`: an f64 solve that shares
 //! no code with the intersectors under test. It evaluates patches in the explicit Bernstein

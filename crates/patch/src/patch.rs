@@ -485,7 +485,7 @@ impl BezierPatch {
         let levels = (self.degree_u + self.degree_v) as u32;
         let sums = crate::gamma(3 * levels + 1 + self.points.len() as u32) * magnitude;
         if self.taylor.is_some() {
-            return sums.max(magnitude * (crate::taylor::point_error(1.0)));
+            return sums.max(magnitude * crate::taylor::point_error(1.0));
         }
         sums
     }

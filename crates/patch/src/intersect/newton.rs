@@ -212,7 +212,7 @@ pub struct NewtonTolerance {
     /// axis with k = 3(m + n) + 1 + (m + 1)(n + 1) for de Casteljau and the Bernstein sums
     /// (m + n levels of one lerp, three operations, of values bounded by the largest control
     /// point; ≤ 9 operations per basis product and (m + 1)(n + 1) − 1 additions), and the
-    /// Taylor form's γ₂₀·324·max |Pᵢⱼ| for bicubic patches ([`crate::taylor`]).
+    /// Taylor form's γ₂₀·36.2·max |Pᵢⱼ| for bicubic patches ([`crate::taylor::point_error`]).
     pub eval_error: DVec3,
     /// γ of the operations in f(u, v) beyond evaluating S: a subtraction and a 3-term dot
     /// product.

@@ -528,7 +528,7 @@ impl SubdivisionIntersector {
     ) -> Option<newton::NewtonRoot> {
         let h = 1.0 / (1u32 << self.depth) as f64;
         let (u0, v0) = (iu as f64 * h, iv as f64 * h);
-        let region = self.leaf_region(iu, iv);
+        let region = self.leaf_region(iu, iv, LEAF_MARGIN);
         let single_crossing = self.crossed_once(frame, iu, iv);
         // Where the ray crosses the region once, the root Newton converges to from the
         // estimate is the region's only one: if it lies outside the patch or the interval
@@ -609,7 +609,7 @@ impl SubdivisionIntersector {
         let exhaustive = model.is_none() || cos.is_nan() || cos < MIN_TWIN_COS;
         let h = 1.0 / (1u32 << self.depth) as f64;
         let (u0, v0) = (iu as f64 * h, iv as f64 * h);
-        let wide = ParamRegion::around(u0, u0 + h, v0, v0 + h, 2.0 * LEAF_MARGIN);
+        let wide = self.leaf_region(iu, iv, 2.0 * LEAF_MARGIN);
         let leaf_starts = [
             (0.5, 0.5),
             (0.25, 0.25),
@@ -699,12 +699,13 @@ impl SubdivisionIntersector {
         true
     }
 
-    /// Leaf (iu, iv) grown by [`LEAF_MARGIN`]: where Newton started on the leaf may go.
+    /// Leaf (iu, iv) grown by `margin` leaf sizes: [`LEAF_MARGIN`] where Newton started on
+    /// the leaf may go, twice that for a twin search.
     #[inline]
-    fn leaf_region(&self, iu: u32, iv: u32) -> ParamRegion {
+    fn leaf_region(&self, iu: u32, iv: u32, margin: f64) -> ParamRegion {
         let h = 1.0 / (1u32 << self.depth) as f64;
         let (u0, v0) = (iu as f64 * h, iv as f64 * h);
-        ParamRegion::around(u0, u0 + h, v0, v0 + h, LEAF_MARGIN)
+        ParamRegion::around(u0, u0 + h, v0, v0 + h, margin)
     }
 
     /// Whether the ray crosses the region of leaf (iu, iv) at most once: no normal of its
@@ -815,7 +816,7 @@ impl SubdivisionIntersector {
         known: Option<&newton::NewtonRoot>,
         leaving: Option<&LeavingPoint>,
     ) -> bool {
-        let region = self.leaf_region(iu, iv);
+        let region = self.leaf_region(iu, iv, LEAF_MARGIN);
         let holds_known = known.is_some_and(|root| {
             region.contains(root.u, root.v) && !self.creases_possible(root.cos_incidence)
         });
