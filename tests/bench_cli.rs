@@ -1,7 +1,9 @@
 //! `patchtrace bench` from the outside: the tables and the JSON name every method and thread
-//! count with positive figures, embree-ref is called per thread count with the scene's view
-//! (a stand-in script records how), `--scaling` grows the tea-set grid, bad arguments fail.
-//! Views are tiny (≤ 64×48, one render each) and nothing is timed.
+//! count with positive figures, embree-ref is called per thread count and packet size with
+//! the scene's view (a stand-in script records how), `--scaling` grows the tea-set grid, bad
+//! arguments fail. The real embree-ref runs where one is found (`EMBREE_REF`, or
+//! `../shared/tools/embree-ref/embree_ref` beside the repository); without one that test says
+//! so and passes. Views are tiny (≤ 64×48, one render each) and nothing is timed.
 
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -102,10 +104,10 @@ fn check_method_rows(table: &str, method: Method) {
     check_work_row(&rows[2]);
 }
 
-/// A speed row at `threads` threads: times, Mrays/s, no embree-ref ratio, the speed-up
+/// A speed row at `threads` threads: times, Mrays/s, no embree-ref ratios, the speed-up
 /// and the hits.
 fn check_speed_row(row: &[&str], threads: &str) {
-    assert_eq!(row.len(), 10, "{row:?}");
+    assert_eq!(row.len(), 11, "{row:?}");
     assert_eq!(row[1], threads, "{row:?}");
     for &cell in &row[2..5] {
         assert!(number(cell) >= 0.0, "{row:?}");
@@ -113,10 +115,10 @@ fn check_speed_row(row: &[&str], threads: &str) {
     for &cell in &row[5..7] {
         assert!(number(cell) > 0.0, "Mrays/s in {row:?}");
     }
-    assert_eq!(row[7], "-", "no embree-ref, no ratio: {row:?}");
+    assert_eq!(&row[7..9], ["-", "-"], "no embree-ref, no ratios: {row:?}");
     // The speed-up is given against the fewest threads only.
-    assert_eq!(row[8] == "-", threads == "1", "{row:?}");
-    assert!(number(row[9]) > 0.0, "hits in {row:?}");
+    assert_eq!(row[9] == "-", threads == "1", "{row:?}");
+    assert!(number(row[10]) > 0.0, "hits in {row:?}");
 }
 
 /// The work-and-memory row at 64×48: the rays, work per ray and bytes.
@@ -172,11 +174,14 @@ fn check_run(r: &Value, threads: u32) -> f64 {
     assert!(field(&r["work_per_ray"], "total") > 0.0);
     assert!(field(r, "geometry_bytes") > 0.0 && field(r, "bvh_bytes") > 0.0);
     assert_eq!(r["speedup"].is_null(), threads == 1, "{r}");
-    assert!(r["embree_ratio"].is_null());
+    assert!(r["ratio_to_embree_packet1"].is_null());
+    assert!(r["ratio_to_embree_packet8"].is_null());
     field(r, "hits")
 }
 
-/// prints embree-ref's report with a fixed throughput.
+/// A stand-in for embree-ref: records its arguments and the patch count of the model it is
+/// given, and prints embree-ref's report with a fixed throughput, twice as high with
+/// `--packet 8` (whose report says so, as embree-ref's does).
 #[cfg(unix)]
 fn fake_embree(dir: &Path) -> PathBuf {
     use std::os::unix::fs::PermissionsExt;
@@ -187,11 +192,15 @@ fn fake_embree(dir: &Path) -> PathBuf {
             r#"#!/bin/sh
 echo "$@" >> "{dir}/args.txt"
 cp "$1" "{dir}/model.bpt"
+head -n 1 "$1" >> "{dir}/patches.txt"
 echo "model $1 patches 32 tess 64 triangles 262144"
 echo "tessellate_s 0.0100 build_s 0.0200"
 echo "geometry_bytes 4718592"
 echo "threads $OMP_NUM_THREADS image 64x48 hits 1000"
-echo "trace_s 0.00200 mrays_per_s 1.536"
+case "$*" in
+  *"--packet 8"*) echo "trace_s 0.00100 mrays_per_s 3.072 (rtcIntersect8 packets)" ;;
+  *) echo "trace_s 0.00200 mrays_per_s 1.536" ;;
+esac
 "#,
             dir = dir.display()
         ),
@@ -201,7 +210,6 @@ echo "trace_s 0.00200 mrays_per_s 1.536"
     script
 }
 
-#[cfg(unix)]
 #[cfg(unix)]
 #[test]
 fn embree_ref_gets_the_scene_view_per_thread_count() {
@@ -230,15 +238,16 @@ fn embree_ref_gets_the_scene_view_per_thread_count() {
     );
     check_embree_table(&stdout(&out));
 
-    // One call per thread count, each with the whole view.
+    // One call per thread count and packet size, each with the whole view.
     let args = std::fs::read_to_string(dir.join("args.txt")).unwrap();
     let calls: Vec<Vec<&str>> = args
         .lines()
         .map(|l| l.split_whitespace().collect())
         .collect();
-    assert_eq!(calls.len(), 2, "{args}");
-    for call in &calls {
+    assert_eq!(calls.len(), 4, "{args}");
+    for (call, packet) in calls.iter().zip([1.0, 8.0, 1.0, 8.0]) {
         check_embree_call(call);
+        assert_eq!(flag_values(call, "--packet", 1), [packet], "{call:?}");
     }
     // The model handed over is the scene's 32 patches.
     let model = std::fs::read_to_string(dir.join("model.bpt")).unwrap();
@@ -249,11 +258,32 @@ fn embree_ref_gets_the_scene_view_per_thread_count() {
 
 /// The table with the stand-in's rows, and the warning that its hits are not the methods'.
 fn check_embree_table(table: &str) {
-    let embree_rows = rows(table, "embree-ref");
-    // Two speed rows and one memory row.
-    assert_eq!(embree_rows.len(), 3, "{table}");
-    assert_eq!(embree_rows[0][5], "1.54", "{table}");
-    assert_eq!(embree_rows[0][7], "1.00", "{table}");
+    // Per packet size, a speed row per thread count; one memory row.
+    let single = rows(table, "embree-ref-1");
+    let packets = rows(table, "embree-ref-8");
+    assert_eq!((single.len(), packets.len()), (2, 2), "{table}");
+    assert_eq!(rows(table, "embree-ref").len(), 1, "{table}");
+    for row in &single {
+        assert_eq!(
+            (row[5], row[7], row[8]),
+            ("1.54", "1.00", "0.50"),
+            "{table}"
+        );
+    }
+    for row in &packets {
+        assert_eq!(
+            (row[5], row[7], row[8]),
+            ("3.07", "2.00", "1.00"),
+            "{table}"
+        );
+    }
+    // The stand-in's speed does not grow with threads.
+    assert_eq!((single[1][9], packets[1][9]), ("1.00", "1.00"), "{table}");
+    let clipping = rows(table, "clipping");
+    assert!(
+        number(clipping[0][7]) > 0.0 && number(clipping[0][8]) > 0.0,
+        "{table}"
+    );
     // The stand-in's 1000 hits are not the teapot's ~830 pixels at 64×48: the table says so.
     assert!(
         table.contains("warning: embree-ref hit 1000 pixels, the methods"),
@@ -311,23 +341,33 @@ fn check_up(up: &[f64], forward: [f64; 3]) {
     assert!(up[2] > 0.0, "{up:?}");
 }
 
-/// The JSON report: embree-ref's figures per thread count, and each run's ratio to them.
+/// The JSON report: embree-ref's figures per thread count and packet size, and each run's
+/// ratio to both packet sizes.
 fn check_embree_report(report: &Value) {
     let embree = report["embree"].as_array().unwrap();
-    assert_eq!(embree.len(), 2);
-    for (e, threads) in embree.iter().zip([1, 2]) {
-        assert_eq!(e["threads"], threads);
+    assert_eq!(embree.len(), 4);
+    for (e, (threads, packet)) in embree.iter().zip([(1, 1), (1, 8), (2, 1), (2, 8)]) {
+        assert_eq!(
+            (&e["threads"], &e["packet"]),
+            (&threads.into(), &packet.into())
+        );
         // The script reports the OMP_NUM_THREADS it was given.
         assert_eq!(e["reported_threads"], threads);
-        assert_eq!(field(e, "mrays_per_second"), 1.536);
+        let mrays = if packet == 1 { 1.536 } else { 3.072 };
+        assert_eq!(field(e, "mrays_per_second"), mrays);
         assert!((field(e, "build_seconds") - 0.03).abs() < 1e-12);
+        let to_packets = field(e, "ratio_to_embree_packet8");
+        assert!((to_packets - mrays / 3.072).abs() < 1e-12, "{e}");
     }
     for r in report["runs"].as_array().unwrap() {
-        let ratio = field(r, "embree_ratio");
-        assert!(
-            (ratio - field(r, "mrays_per_second_best") / 1.536).abs() < 1e-9 * ratio,
-            "{r}"
-        );
+        let mrays = field(r, "mrays_per_second_best");
+        for (key, peer) in [
+            ("ratio_to_embree_packet1", 1.536),
+            ("ratio_to_embree_packet8", 3.072),
+        ] {
+            let ratio = field(r, key);
+            assert!((ratio - mrays / peer).abs() < 1e-9 * ratio, "{key}: {r}");
+        }
     }
 }
 
@@ -380,6 +420,63 @@ fn scaling_grows_the_tea_set_grid() {
     assert!(field(&rows[1], "geometry_bytes") > 3.0 * field(&rows[0], "geometry_bytes"));
 }
 
+/// The real embree-ref: `EMBREE_REF`, else `../shared/tools/embree-ref/embree_ref` beside
+/// the repository; `None` (and a note why the test passes untested) if neither is a file.
+fn real_embree() -> Option<PathBuf> {
+    let candidate = match std::env::var_os("EMBREE_REF") {
+        Some(path) => PathBuf::from(path),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/tools/embree-ref/embree_ref"),
+    };
+    if candidate.is_file() {
+        Some(candidate)
+    } else {
+        eprintln!(
+            "skipped: no embree-ref at {} (set EMBREE_REF to its binary)",
+            candidate.display()
+        );
+        None
+    }
+}
+
+#[test]
+fn real_embree_ref_traces_the_same_view_both_ways() {
+    let Some(binary) = real_embree() else {
+        return;
+    };
+    let dir = temp_dir("real-embree");
+    let out = patchtrace(
+        &[
+            "bench",
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--repeat",
+            "1",
+            "--threads",
+            "1",
+            "--methods",
+            "tessellation",
+            "--embree",
+            binary.to_str().unwrap(),
+            "--json",
+            "r.json",
+            "--quiet",
+        ],
+        &dir,
+    );
+    let table = stdout(&out);
+    // Same hits as the methods (else the table warns), and the same with packets.
+    assert!(!table.contains("warning:"), "{table}");
+    let report = json(&dir.join("r.json"));
+    let embree = report["embree"].as_array().unwrap();
+    assert_eq!(embree.len(), 2);
+    assert_eq!(embree[0]["hits"], embree[1]["hits"], "{embree:?}");
+    assert_eq!(embree[0]["triangles"], 32 * 64 * 64 * 2);
+    let r = &report["runs"][0];
+    assert!(field(r, "ratio_to_embree_packet1") > 0.0 && field(r, "ratio_to_embree_packet8") > 0.0);
+}
+
 #[test]
 fn bad_arguments_fail_without_a_table() {
     let dir = temp_dir("bad");
@@ -407,8 +504,10 @@ fn bad_arguments_fail_without_a_table() {
 
     // Refused by the bench: one line, exit 1.
     let missing = dir.join("no-such-embree");
+    let missing = missing.to_str().unwrap();
     for args in [
         vec!["bench", "no-such-scene.toml"],
+        // Not embree-ref: what it prints has no throughput.
         vec![
             "bench",
             "--width",
@@ -420,7 +519,21 @@ fn bad_arguments_fail_without_a_table() {
             "--methods",
             "clipping",
             "--embree",
-            missing.to_str().unwrap(),
+            "/bin/echo",
+            "--quiet",
+        ],
+        vec![
+            "bench",
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--repeat",
+            "1",
+            "--methods",
+            "clipping",
+            "--embree",
+            missing,
             "--quiet",
         ],
         vec![

@@ -12,6 +12,11 @@ use patchtrace_render::{Camera, Scene};
 use super::report::EmbreeRun;
 use super::scenes::TempDir;
 
+/// The packet sizes embree-ref is run with: single rays (`--packet 1`, `rtcIntersect1`) and
+/// packets of 8 (`--packet 8`, `rtcIntersect8` on blocks of 4×2 pixels, Embree's fastest path
+/// for coherent camera rays), in the order they are run.
+pub const PACKETS: [u32; 2] = [1, 8];
+
 /// embree-ref, ready to trace the scene's patches: they are written in world space to one
 /// temporary `.bpt` (so object transforms, deformations and several objects all reach it)
 /// and the camera is passed as eye, look, up and fov.
@@ -81,8 +86,9 @@ impl EmbreeRef {
         })
     }
 
-    /// Runs embree-ref with `OMP_NUM_THREADS = threads` and `--repeat repeat`.
-    pub fn run(&self, threads: u32, repeat: u32) -> anyhow::Result<EmbreeRun> {
+    /// Runs embree-ref with `OMP_NUM_THREADS = threads`, `--repeat repeat` and
+    /// `--packet packet`.
+    pub fn run(&self, threads: u32, repeat: u32, packet: u32) -> anyhow::Result<EmbreeRun> {
         let name = self.binary.display();
         let output = Command::new(&self.binary)
             .arg(&self.model)
@@ -91,31 +97,47 @@ impl EmbreeRef {
             .args(["--height", &self.height.to_string()])
             .args(&self.view)
             .args(["--repeat", &repeat.to_string()])
+            .args(["--packet", &packet.to_string()])
             .env("OMP_NUM_THREADS", threads.to_string())
             .output()
             .with_context(|| format!("cannot run embree-ref {name}"))?;
         if !output.status.success() {
             let stderr = String::from_utf8_lossy(&output.stderr);
             bail!(
-                "embree-ref {name} failed ({}): {}",
+                "embree-ref {name} --packet {packet} failed ({}): {}",
                 output.status,
                 stderr.lines().next().unwrap_or("no message").trim()
             );
         }
-        parse_embree(&String::from_utf8_lossy(&output.stdout), threads)
-            .map_err(|e| anyhow::anyhow!("embree-ref {name}: {e}"))
+        parse_embree(&String::from_utf8_lossy(&output.stdout), threads, packet)
+            .map_err(|e| anyhow::anyhow!("embree-ref {name} --packet {packet}: {e}"))
     }
 }
 
-/// Reads embree-ref's report: lines of `key value` pairs such as
-/// `trace_s 0.03170 mrays_per_s 24.806`.
-fn parse_embree(stdout: &str, threads: u32) -> Result<EmbreeRun, String> {
+/// The keys of embree-ref's report that are read, each followed by its value.
+const KEYS: [&str; 8] = [
+    "triangles",
+    "tessellate_s",
+    "build_s",
+    "geometry_bytes",
+    "threads",
+    "hits",
+    "trace_s",
+    "mrays_per_s",
+];
+
+/// Reads embree-ref's report: lines with `key value` pairs such as
+/// `trace_s 0.03170 mrays_per_s 24.806`, the same keys with either packet size; with
+/// `--packet 8` the trace line ends in `(rtcIntersect8 packets)`, which is checked, so that a
+/// build that ignored the flag is not taken for packets. A value is the word after its key
+/// (the model's path, printed first, may hold spaces).
+fn parse_embree(stdout: &str, threads: u32, packet: u32) -> Result<EmbreeRun, String> {
     let mut values: HashMap<&str, &str> = HashMap::new();
     for line in stdout.lines() {
         let tokens: Vec<&str> = line.split_whitespace().collect();
-        for pair in tokens.chunks(2) {
-            if let [key, value] = pair {
-                values.insert(key, value);
+        for pair in tokens.windows(2) {
+            if KEYS.contains(&pair[0]) {
+                values.insert(pair[0], pair[1]);
             }
         }
     }
@@ -126,11 +148,23 @@ fn parse_embree(stdout: &str, threads: u32) -> Result<EmbreeRun, String> {
         .filter(|x| x.is_finite() && *x > 0.0)
         .ok_or("printed no positive mrays_per_s")?;
     let trace_seconds = number("trace_s").ok_or("printed no trace_s")?;
+    let packets = stdout.contains("(rtcIntersect8 packets)");
+    if packets != (packet == 8) {
+        return Err(format!(
+            "asked for --packet {packet}, its report says {}",
+            if packets {
+                "rtcIntersect8 packets"
+            } else {
+                "single rays"
+            }
+        ));
+    }
     let build_seconds = match (number("tessellate_s"), number("build_s")) {
         (Some(a), Some(b)) => Some(a + b),
         _ => None,
     };
     Ok(EmbreeRun {
+        packet,
         threads,
         reported_threads: get("threads").and_then(|v| v.parse().ok()),
         triangles: count("triangles"),
@@ -140,6 +174,8 @@ fn parse_embree(stdout: &str, threads: u32) -> Result<EmbreeRun, String> {
         trace_seconds,
         mrays_per_second,
         speedup: None,
+        ratio_to_embree_packet1: None,
+        ratio_to_embree_packet8: None,
     })
 }
 
@@ -147,14 +183,17 @@ fn parse_embree(stdout: &str, threads: u32) -> Result<EmbreeRun, String> {
 mod tests {
     use super::*;
 
+    const SINGLE: &str = "model /tmp/x.bpt patches 32 tess 64 triangles 262144\n\
+                          tessellate_s 0.0300 build_s 0.0500\n\
+                          geometry_bytes 4718592\n\
+                          threads 2 image 1024x768 hits 250000\n\
+                          trace_s 0.03170 mrays_per_s 24.806\n";
+
     #[test]
     fn embree_report_is_read() {
-        let text = "model /tmp/x.bpt patches 32 tess 64 triangles 262144\n\
-                    tessellate_s 0.0300 build_s 0.0500\n\
-                    geometry_bytes 4718592\n\
-                    threads 2 image 1024x768 hits 250000\n\
-                    trace_s 0.03170 mrays_per_s 24.806\n";
-        let e = parse_embree(text, 2).unwrap();
+        let e = parse_embree(SINGLE, 2, 1).unwrap();
+        assert_eq!(e.packet, 1);
+        assert_eq!(e.threads, 2);
         assert_eq!(e.mrays_per_second, 24.806);
         assert_eq!(e.trace_seconds, 0.0317);
         assert_eq!(e.triangles, Some(262_144));
@@ -162,8 +201,39 @@ mod tests {
         assert_eq!(e.reported_threads, Some(2));
         assert_eq!(e.geometry_bytes, Some(4_718_592));
         assert!((e.build_seconds.unwrap() - 0.08).abs() < 1e-12);
-        assert!(parse_embree("usage: embree_ref MODEL.bpt\n", 1).is_err());
-        assert!(parse_embree("trace_s 0.1 mrays_per_s 0\n", 1).is_err());
+        assert!(parse_embree("usage: embree_ref MODEL.bpt\n", 1, 1).is_err());
+        assert!(parse_embree("trace_s 0.1 mrays_per_s 0\n", 1, 1).is_err());
+    }
+
+    #[test]
+    fn packet_report_is_read_and_its_mode_checked() {
+        let packets = SINGLE.replace("24.806\n", "36.5 (rtcIntersect8 packets)\n");
+        let e = parse_embree(&packets, 1, 8).unwrap();
+        assert_eq!(e.packet, 8);
+        assert_eq!(e.mrays_per_second, 36.5);
+        assert_eq!(e.trace_seconds, 0.0317);
+        assert_eq!(e.hits, Some(250_000));
+        // Asked for one mode, the report says the other: an error, not a mislabelled figure.
+        let err = parse_embree(SINGLE, 1, 8).unwrap_err();
+        assert!(
+            err.contains("--packet 8") && err.contains("single rays"),
+            "{err}"
+        );
+        assert!(parse_embree(&packets, 1, 1).is_err());
+        // The refined report's note does not disturb the pairs either.
+        let refined = SINGLE.replace("24.806\n", "24.806 (includes f64 Newton refine)\n");
+        assert_eq!(
+            parse_embree(&refined, 1, 1).unwrap().mrays_per_second,
+            24.806
+        );
+    }
+
+    #[test]
+    fn a_model_path_with_spaces_does_not_shift_the_values() {
+        let text = SINGLE.replace("/tmp/x.bpt", "/tmp/a b c/x.bpt");
+        let e = parse_embree(&text, 2, 1).unwrap();
+        assert_eq!(e.triangles, Some(262_144));
+        assert_eq!(e.hits, Some(250_000));
     }
 
     #[test]

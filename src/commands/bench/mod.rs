@@ -1,7 +1,7 @@
 //! `patchtrace bench`: the render-phase speed, intersection work and memory of every
 //! intersection method on one view, for one or more thread counts, optionally against
-//! embree-ref tracing the same patches from the same camera; `--scaling` measures the same on
-//! k×k grids of the tea set.
+//! embree-ref tracing the same patches from the same camera, with single rays and with
+//! packets of 8; `--scaling` measures the same on k×k grids of the tea set.
 //!
 //! Figures are those of `render --stats`: rays traced (`RayCounts::total`) over the wall time
 //! of `patchtrace_render::render`, here the best and the median of `--repeat` renders after
@@ -27,7 +27,7 @@ use serde::Serialize;
 
 use crate::cli::BenchArgs;
 use crate::interrupt::temporary_files;
-use embree::EmbreeRef;
+use embree::{EmbreeRef, PACKETS};
 use measure::{Measurement, measure};
 use report::{Report, Run, fill_ratios, machine};
 use scenes::{BENCH_SCENE, embedded_scene};
@@ -68,11 +68,18 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let mut runs = Vec::new();
     for &t in &threads {
         let pool = pool(t)?;
+        // Both of embree-ref's modes right before the methods at the same thread count, so
+        // that a drift in load reaches the peer and the methods alike.
         if let Some(e) = &embree {
-            if !args.quiet {
-                eprintln!("patchtrace bench: embree-ref, {}", threads_text(t));
+            for packet in PACKETS {
+                if !args.quiet {
+                    eprintln!(
+                        "patchtrace bench: embree-ref --packet {packet}, {}",
+                        threads_text(t)
+                    );
+                }
+                embree_runs.push(e.run(t, args.repeat, packet)?);
             }
-            embree_runs.push(e.run(t, args.repeat)?);
         }
         for &method in &methods {
             let options = args.accel.options(method);
@@ -190,7 +197,8 @@ fn method_run(method: Method, threads: u32, m: &Measurement) -> Run {
         geometry_bytes: m.geometry_bytes,
         bvh_bytes: m.bvh_bytes,
         speedup: None,
-        embree_ratio: None,
+        ratio_to_embree_packet1: None,
+        ratio_to_embree_packet8: None,
     }
 }
 

@@ -19,7 +19,8 @@ pub struct Report {
     /// `--tess-tolerance`, if the tessellation was adaptive.
     pub tess_tolerance: Option<f64>,
     pub patches: usize,
-    /// embree-ref on the same view, one entry per thread count (empty without --embree).
+    /// embree-ref on the same view, one entry per thread count and packet size (empty
+    /// without --embree).
     pub embree: Vec<EmbreeRun>,
     /// One entry per method and thread count.
     pub runs: Vec<Run>,
@@ -58,8 +59,12 @@ pub struct Run {
     pub bvh_bytes: usize,
     /// Best Mrays/s over the same method's at the fewest threads measured.
     pub speedup: Option<f64>,
-    /// Best Mrays/s over embree-ref's at the same thread count.
-    pub embree_ratio: Option<f64>,
+    /// Best Mrays/s over embree-ref's with single rays (`--packet 1`, `rtcIntersect1`) at the
+    /// same thread count.
+    pub ratio_to_embree_packet1: Option<f64>,
+    /// Best Mrays/s over embree-ref's with packets of 8 rays (`--packet 8`, `rtcIntersect8`)
+    /// at the same thread count.
+    pub ratio_to_embree_packet8: Option<f64>,
 }
 
 /// The renderer's work counters divided by the rays traced.
@@ -74,9 +79,12 @@ pub struct WorkPerRay {
     pub total: f64,
 }
 
-/// What embree-ref printed for one thread count.
+/// What embree-ref printed for one thread count and packet size.
 #[derive(Debug, Serialize)]
 pub struct EmbreeRun {
+    /// Rays per Embree call: 1 (`--packet 1`, `rtcIntersect1`) or 8 (`--packet 8`,
+    /// `rtcIntersect8` on blocks of 4×2 pixels).
+    pub packet: u32,
     /// OMP_NUM_THREADS given, and the thread count embree-ref reported.
     pub threads: u32,
     pub reported_threads: Option<u32>,
@@ -89,7 +97,12 @@ pub struct EmbreeRun {
     /// Best of `--repeat` passes.
     pub trace_seconds: f64,
     pub mrays_per_second: f64,
+    /// Mrays/s over the same packet size's at the fewest threads measured.
     pub speedup: Option<f64>,
+    /// Mrays/s over embree-ref's with single rays at the same thread count.
+    pub ratio_to_embree_packet1: Option<f64>,
+    /// Mrays/s over embree-ref's with packets of 8 at the same thread count.
+    pub ratio_to_embree_packet8: Option<f64>,
 }
 
 /// Every figure of `patchtrace bench --scaling`.
@@ -153,7 +166,8 @@ pub fn machine() -> Machine {
     }
 }
 
-/// Speed-ups against the fewest threads, and ratios against embree-ref.
+/// Speed-ups against the fewest threads, and ratios against embree-ref with each packet
+/// size at the same thread count (for embree-ref's own runs too: its packet-8 speed-up).
 pub fn fill_ratios(runs: &mut [Run], embree: &mut [EmbreeRun]) {
     let fewest = runs.iter().map(|r| r.threads).min();
     let base: HashMap<String, f64> = runs
@@ -161,6 +175,17 @@ pub fn fill_ratios(runs: &mut [Run], embree: &mut [EmbreeRun]) {
         .filter(|r| Some(r.threads) == fewest)
         .map(|r| (r.method.clone(), r.mrays_per_second_best))
         .collect();
+    // embree-ref's Mrays/s by packet size and thread count, before its runs are borrowed
+    // mutably.
+    let peer: HashMap<(u32, u32), f64> = embree
+        .iter()
+        .map(|e| ((e.packet, e.threads), e.mrays_per_second))
+        .collect();
+    let ratio = |mrays: f64, packet: u32, threads: u32| {
+        peer.get(&(packet, threads))
+            .filter(|&&p| p > 0.0)
+            .map(|&p| mrays / p)
+    };
     for r in runs.iter_mut() {
         if Some(r.threads) != fewest
             && let Some(&b) = base.get(&r.method)
@@ -168,23 +193,107 @@ pub fn fill_ratios(runs: &mut [Run], embree: &mut [EmbreeRun]) {
         {
             r.speedup = Some(r.mrays_per_second_best / b);
         }
-        if let Some(e) = embree.iter().find(|e| e.threads == r.threads)
-            && e.mrays_per_second > 0.0
-        {
-            r.embree_ratio = Some(r.mrays_per_second_best / e.mrays_per_second);
-        }
+        r.ratio_to_embree_packet1 = ratio(r.mrays_per_second_best, 1, r.threads);
+        r.ratio_to_embree_packet8 = ratio(r.mrays_per_second_best, 8, r.threads);
     }
     let fewest = embree.iter().map(|e| e.threads).min();
-    let base = embree
-        .iter()
-        .find(|e| Some(e.threads) == fewest)
-        .map(|e| e.mrays_per_second);
     for e in embree.iter_mut() {
         if Some(e.threads) != fewest
-            && let Some(b) = base
+            && let Some(&b) = fewest.and_then(|f| peer.get(&(e.packet, f)))
             && b > 0.0
         {
             e.speedup = Some(e.mrays_per_second / b);
         }
+        e.ratio_to_embree_packet1 = ratio(e.mrays_per_second, 1, e.threads);
+        e.ratio_to_embree_packet8 = ratio(e.mrays_per_second, 8, e.threads);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(method: &str, threads: u32, mrays: f64) -> Run {
+        Run {
+            method: method.into(),
+            threads,
+            build_seconds: 0.0,
+            render_seconds: vec![1.0],
+            render_seconds_best: 1.0,
+            render_seconds_median: 1.0,
+            mrays_per_second_best: mrays,
+            mrays_per_second_median: mrays,
+            rays: 1,
+            hits: None,
+            work_per_ray: WorkPerRay::default(),
+            cap_hits: 0,
+            primitives: 1,
+            geometry_bytes: 1,
+            bvh_bytes: 1,
+            speedup: None,
+            ratio_to_embree_packet1: None,
+            ratio_to_embree_packet8: None,
+        }
+    }
+
+    fn embree(packet: u32, threads: u32, mrays: f64) -> EmbreeRun {
+        EmbreeRun {
+            packet,
+            threads,
+            reported_threads: Some(threads),
+            triangles: None,
+            build_seconds: None,
+            geometry_bytes: None,
+            hits: None,
+            trace_seconds: 1.0,
+            mrays_per_second: mrays,
+            speedup: None,
+            ratio_to_embree_packet1: None,
+            ratio_to_embree_packet8: None,
+        }
+    }
+
+    #[test]
+    fn ratios_are_to_each_packet_size_at_the_same_thread_count() {
+        let mut runs = vec![run("subdivision", 1, 6.0), run("subdivision", 2, 12.0)];
+        let mut peer = vec![
+            embree(1, 1, 10.0),
+            embree(8, 1, 15.0),
+            embree(1, 2, 20.0),
+            embree(8, 2, 40.0),
+        ];
+        fill_ratios(&mut runs, &mut peer);
+        let close = |a: Option<f64>, b: f64| (a.unwrap() - b).abs() < 1e-12;
+        assert!(close(runs[0].ratio_to_embree_packet1, 0.6));
+        assert!(close(runs[0].ratio_to_embree_packet8, 0.4));
+        assert!(close(runs[1].ratio_to_embree_packet1, 0.6));
+        assert!(close(runs[1].ratio_to_embree_packet8, 0.3));
+        assert_eq!(runs[0].speedup, None);
+        assert!(close(runs[1].speedup, 2.0));
+        // embree-ref's own rows: 1.00 to itself, its packets' gain over single rays, and
+        // each packet size's speed-up over the same packet size at one thread.
+        assert!(close(peer[0].ratio_to_embree_packet1, 1.0));
+        assert!(close(peer[0].ratio_to_embree_packet8, 10.0 / 15.0));
+        assert!(close(peer[1].ratio_to_embree_packet1, 1.5));
+        assert!(close(peer[1].ratio_to_embree_packet8, 1.0));
+        assert!(close(peer[3].ratio_to_embree_packet1, 2.0));
+        assert_eq!((peer[0].speedup, peer[1].speedup), (None, None));
+        assert!(close(peer[2].speedup, 2.0));
+        assert!(close(peer[3].speedup, 40.0 / 15.0));
+    }
+
+    #[test]
+    fn no_peer_run_no_ratio() {
+        // embree-ref measured at 1 thread only, and with single rays only.
+        let mut runs = vec![run("clipping", 1, 6.0), run("clipping", 2, 12.0)];
+        let mut peer = vec![embree(1, 1, 12.0)];
+        fill_ratios(&mut runs, &mut peer);
+        assert_eq!(runs[0].ratio_to_embree_packet1, Some(0.5));
+        assert_eq!(runs[0].ratio_to_embree_packet8, None);
+        assert_eq!(runs[1].ratio_to_embree_packet1, None);
+        assert_eq!(runs[1].ratio_to_embree_packet8, None);
+        let mut runs = vec![run("clipping", 1, 6.0)];
+        fill_ratios(&mut runs, &mut []);
+        assert_eq!(runs[0].ratio_to_embree_packet1, None);
     }
 }

@@ -106,7 +106,8 @@ pub fn bench_table(report: &Report) -> String {
     if !report.embree.is_empty() {
         out += &format!(
             "embree-ref: the same {} patches in world space, tessellated {}x{}, same camera; its \
-             best of {} passes\n",
+             best of {} passes; embree-ref-1 traces single rays (rtcIntersect1), embree-ref-8 \
+             packets of 8 (rtcIntersect8, 4x2 pixels)\n",
             report.patches, report.tess_grid, report.tess_grid, report.repeat
         );
     }
@@ -128,15 +129,16 @@ fn speed_table(report: &Report, fewest: u32) -> String {
         "median[s]",
         "Mrays/s",
         "median-Mrays/s",
-        "vs-embree",
+        "vs-embree-1",
+        "vs-embree-8",
         "speed-up",
         "hits",
     ])];
     let threads = unique(&report.runs.iter().map(|r| r.threads).collect::<Vec<_>>());
     for t in threads {
-        if let Some(e) = report.embree.iter().find(|e| e.threads == t) {
+        for e in report.embree.iter().filter(|e| e.threads == t) {
             rows.push(vec![
-                "embree-ref".into(),
+                format!("embree-ref-{}", e.packet),
                 match e.reported_threads {
                     Some(r) if r != t => format!("{t}({r})"),
                     _ => t.to_string(),
@@ -146,7 +148,8 @@ fn speed_table(report: &Report, fewest: u32) -> String {
                 "-".into(),
                 fixed(e.mrays_per_second, 2),
                 "-".into(),
-                "1.00".into(),
+                optional(e.ratio_to_embree_packet1, 2),
+                optional(e.ratio_to_embree_packet8, 2),
                 optional(e.speedup, 2),
                 e.hits.map_or("-".into(), |h| h.to_string()),
             ]);
@@ -160,7 +163,8 @@ fn speed_table(report: &Report, fewest: u32) -> String {
                 fixed(r.render_seconds_median, 4),
                 fixed(r.mrays_per_second_best, 2),
                 fixed(r.mrays_per_second_median, 2),
-                optional(r.embree_ratio, 2),
+                optional(r.ratio_to_embree_packet1, 2),
+                optional(r.ratio_to_embree_packet8, 2),
                 optional(r.speedup, 2),
                 r.hits.map_or("-".into(), |h| h.to_string()),
             ]);
@@ -168,8 +172,9 @@ fn speed_table(report: &Report, fewest: u32) -> String {
     }
     let mut out = aligned(&rows);
     out += &format!(
-        "(Mrays/s of the best render; vs-embree: over embree-ref's Mrays/s at the same thread \
-         count; speed-up: over the same method's at {fewest} thread{})\n",
+        "(Mrays/s of the best render; vs-embree-1, vs-embree-8: over embree-ref's Mrays/s with \
+         single rays, with packets of 8, at the same thread count; speed-up: over the same \
+         method's at {fewest} thread{})\n",
         if fewest == 1 { "" } else { "s" }
     );
     if let Some(warning) = view_mismatch(report) {
@@ -313,9 +318,11 @@ mod tests {
             geometry_bytes: 1,
             bvh_bytes: 1,
             speedup: None,
-            embree_ratio: None,
+            ratio_to_embree_packet1: None,
+            ratio_to_embree_packet8: None,
         };
         let embree = EmbreeRun {
+            packet: 1,
             threads: 1,
             reported_threads: Some(1),
             triangles: None,
@@ -325,6 +332,8 @@ mod tests {
             trace_seconds: 1.0,
             mrays_per_second: 1.0,
             speedup: None,
+            ratio_to_embree_packet1: None,
+            ratio_to_embree_packet8: None,
         };
         let report = |hits: u64| Report {
             scene: String::new(),
