@@ -1,9 +1,10 @@
 //! `patchtrace bench` from the outside: the tables and the JSON name every method and thread
 //! count with positive figures, embree-ref is called per thread count and packet size with
-//! the scene's view (a stand-in script records how), `--scaling` grows the tea-set grid, bad
-//! arguments fail. The real embree-ref runs where one is found (`EMBREE_REF`, or
-//! `../shared/tools/embree-ref/embree_ref` beside the repository); without one that test says
-//! so and passes. Views are tiny (≤ 64×48, one render each) and nothing is timed.
+//! the scene's view (a stand-in script records how), `--scaling` grows the tea-set grid and
+//! hands embree-ref each grid or says why not, bad arguments fail. The real embree-ref runs
+//! where one is found (`EMBREE_REF`, or `../shared/tools/embree-ref/embree_ref` beside the
+//! repository); without one those tests say so and pass. Views are tiny (≤ 64×48, one render
+//! each) and nothing is timed.
 
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -398,13 +399,17 @@ fn scaling_grows_the_tea_set_grid() {
     let rows = rows(&table, Method::default().name());
     assert_eq!(rows.len(), 2, "{table}");
     for (row, (grid, patches)) in rows.iter().zip([("1x1", "74"), ("2x2", "296")]) {
-        assert_eq!(row.len(), 16, "{row:?}");
+        assert_eq!(row.len(), 17, "{row:?}");
         assert_eq!((row[1], row[2]), (grid, patches), "{row:?}");
-        for &cell in &row[5..8] {
+        for &cell in &row[5..9] {
             assert!(number(cell) > 0.0, "{row:?}");
         }
-        assert!(number(row[13]) > 0.0, "work per ray in {row:?}");
+        // Build + best render is the sum of the two (each rounded for the table).
+        let sum = number(row[3]) + number(row[4]);
+        assert!((number(row[5]) - sum).abs() <= 2e-3, "{row:?}");
+        assert!(number(row[14]) > 0.0, "work per ray in {row:?}");
     }
+    assert!(rows.iter().all(|r| !r[0].starts_with("embree")), "{table}");
     let report = json(&dir.join("s.json"));
     assert_eq!(report["patches_per_set"], 74);
     let rows = report["rows"].as_array().unwrap();
@@ -415,9 +420,196 @@ fn scaling_grows_the_tea_set_grid() {
         assert_eq!(r["rays"], 48 * 36);
         assert!(field(r, "hits") > 0.0, "the camera sees the grid: {r}");
         assert!(field(r, "geometry_bytes") > 0.0);
+        let sum = field(r, "build_seconds") + field(r, "render_seconds_best");
+        assert!(
+            (field(r, "build_plus_render_seconds") - sum).abs() < 1e-9,
+            "{r}"
+        );
     }
+    assert_eq!(report["embree"].as_array().unwrap().len(), 0);
     // Four times the patches take more memory.
     assert!(field(&rows[1], "geometry_bytes") > 3.0 * field(&rows[0], "geometry_bytes"));
+}
+
+/// `bench --scaling` with the stand-in for embree-ref on 1×1 and 2×2 tea sets, at
+/// `--max-memory max_memory`: the table, the JSON report and the directory.
+#[cfg(unix)]
+fn scaling_with_fake_embree(name: &str, max_memory: &str) -> (PathBuf, String, Value) {
+    let dir = temp_dir(name);
+    let script = fake_embree(&dir);
+    let out = patchtrace(
+        &[
+            "bench",
+            "--scaling",
+            "--max-grid",
+            "2",
+            "--width",
+            "48",
+            "--height",
+            "36",
+            "--repeat",
+            "1",
+            "--threads",
+            "1",
+            "--methods",
+            "subdivision",
+            "--embree",
+            script.to_str().unwrap(),
+            "--max-memory",
+            max_memory,
+            "--json",
+            "s.json",
+            "--quiet",
+        ],
+        &dir,
+    );
+    let table = stdout(&out);
+    let report = json(&dir.join("s.json"));
+    (dir, table, report)
+}
+
+#[cfg(unix)]
+#[test]
+fn scaling_hands_embree_ref_each_grid() {
+    let (dir, table, report) = scaling_with_fake_embree("scaling-embree", "4G");
+    // Per grid and packet size one call, with the grid's patches in one model and the
+    // grid's view: from the front, 50° above, 35° of vertical field.
+    let patches = std::fs::read_to_string(dir.join("patches.txt")).unwrap();
+    assert_eq!(
+        patches.lines().collect::<Vec<_>>(),
+        ["74", "74", "296", "296"]
+    );
+    let args = std::fs::read_to_string(dir.join("args.txt")).unwrap();
+    let calls: Vec<Vec<&str>> = args
+        .lines()
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    assert_eq!(calls.len(), 4, "{args}");
+    for (call, packet) in calls.iter().zip([1.0, 8.0, 1.0, 8.0]) {
+        assert_eq!(flag_values(call, "--packet", 1), [packet], "{call:?}");
+        assert_eq!(flag_values(call, "--tess", 1), [64.0], "{call:?}");
+        assert_eq!(flag_values(call, "--width", 1), [48.0], "{call:?}");
+        assert_eq!(flag_values(call, "--height", 1), [36.0], "{call:?}");
+        assert!(
+            (flag_values(call, "--fov", 1)[0] - 35.0).abs() < 1e-9,
+            "{call:?}"
+        );
+        let eye = flag_values(call, "--eye", 3);
+        let look = flag_values(call, "--look", 3);
+        let forward: Vec<f64> = look.iter().zip(&eye).map(|(l, e)| l - e).collect();
+        let down = 50f64.to_radians();
+        assert!(forward[0].abs() < 1e-12, "{call:?}");
+        assert!((forward[1] - down.cos()).abs() < 1e-12, "{call:?}");
+        assert!((forward[2] + down.sin()).abs() < 1e-12, "{call:?}");
+    }
+
+    // The table: embree-ref's rows after the method's, per grid, in the same columns.
+    let names: Vec<&str> = table
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|&n| n == "subdivision" || n.starts_with("embree-ref-"))
+        .collect();
+    assert_eq!(
+        names,
+        ["subdivision", "embree-ref-1", "embree-ref-8"].repeat(2),
+        "{table}"
+    );
+    for (name, mrays) in [("embree-ref-1", "1.54"), ("embree-ref-8", "3.07")] {
+        for row in rows(&table, name) {
+            assert_eq!(row.len(), 17, "{row:?}");
+            assert_eq!(row[3], "0.030", "tessellation + BVH build: {row:?}");
+            assert_eq!(row[6], mrays, "{row:?}");
+            assert_eq!(row[15], "4608.0", "geometry bytes as printed: {row:?}");
+            assert_eq!(row[16], "-", "its BVH is not counted: {row:?}");
+        }
+    }
+    assert!(table.contains("its BVH not counted"), "{table}");
+
+    let embree = report["embree"].as_array().unwrap();
+    assert_eq!(embree.len(), 4);
+    for (e, (grid, packet)) in embree.iter().zip([(1, 1), (1, 8), (2, 1), (2, 8)]) {
+        assert_eq!((&e["grid"], &e["packet"]), (&grid.into(), &packet.into()));
+        assert!(e["skipped"].is_null(), "{e}");
+        assert_eq!(field(e, "patches"), 74.0 * f64::from(grid * grid));
+        assert_eq!(
+            field(e, "triangles"),
+            field(e, "patches") * 64.0 * 64.0 * 2.0
+        );
+        let trace = if packet == 1 { 0.002 } else { 0.001 };
+        assert!((field(e, "build_plus_render_seconds") - 0.03 - trace).abs() < 1e-12);
+        assert_eq!(field(e, "geometry_bytes"), 4_718_592.0);
+        assert!(field(e, "estimated_bytes") > field(e, "geometry_bytes"));
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn scaling_skips_embree_ref_over_the_memory_budget() {
+    // 74 patches at 64×64 are 606 208 triangles, tens of MiB for embree-ref; the exact
+    // method's few MiB fit.
+    let (dir, table, report) = scaling_with_fake_embree("scaling-skip", "20M");
+    assert!(!dir.join("args.txt").exists(), "embree-ref was run");
+    for name in ["embree-ref-1", "embree-ref-8"] {
+        let rows = rows(&table, name);
+        assert_eq!(rows.len(), 2, "{table}");
+        for row in rows {
+            assert_eq!(row.len(), 17, "{row:?}");
+            assert_eq!(row[3], "skipped", "{row:?}");
+        }
+    }
+    for k in ["1x1", "2x2"] {
+        let line = format!("skipped: embree-ref on {k}: would need ");
+        assert!(table.contains(&line), "{table}");
+    }
+    assert!(table.contains("--max-memory allows 20.0 MiB"), "{table}");
+    assert_eq!(rows(&table, "subdivision").len(), 2, "{table}");
+    for e in report["embree"].as_array().unwrap() {
+        assert!(
+            e["skipped"].as_str().unwrap().starts_with("would need "),
+            "{e}"
+        );
+        assert!(e["mrays_per_second_best"].is_null(), "{e}");
+        assert!(field(e, "estimated_bytes") > 20.0 * 1024.0 * 1024.0, "{e}");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn embree_ref_over_the_memory_budget_is_refused_before_measuring() {
+    let dir = temp_dir("embree-budget");
+    let script = fake_embree(&dir);
+    // The teapot at 64×64 is 262 144 triangles, tens of MiB for embree-ref; subdivision's
+    // 1 MiB fits.
+    let out = patchtrace(
+        &[
+            "bench",
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--repeat",
+            "1",
+            "--methods",
+            "subdivision",
+            "--embree",
+            script.to_str().unwrap(),
+            "--max-memory",
+            "20M",
+            "--json",
+            "b.json",
+        ],
+        &dir,
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("patchtrace: embree-ref would need "),
+        "{err}"
+    );
+    assert!(err.contains("--tess-grid"), "{err}");
+    assert!(!dir.join("args.txt").exists() && !dir.join("b.json").exists());
 }
 
 /// The real embree-ref: `EMBREE_REF`, else `../shared/tools/embree-ref/embree_ref` beside
@@ -478,6 +670,54 @@ fn real_embree_ref_traces_the_same_view_both_ways() {
 }
 
 #[test]
+fn real_embree_ref_runs_on_the_scaling_grid() {
+    let Some(binary) = real_embree() else {
+        return;
+    };
+    let dir = temp_dir("real-embree-scaling");
+    let out = patchtrace(
+        &[
+            "bench",
+            "--scaling",
+            "--max-grid",
+            "1",
+            "--width",
+            "48",
+            "--height",
+            "36",
+            "--repeat",
+            "1",
+            "--threads",
+            "1",
+            "--tess-grid",
+            "8",
+            "--methods",
+            "tessellation",
+            "--embree",
+            binary.to_str().unwrap(),
+            "--json",
+            "s.json",
+            "--quiet",
+        ],
+        &dir,
+    );
+    stdout(&out);
+    let report = json(&dir.join("s.json"));
+    let ours = &report["rows"][0];
+    let embree = report["embree"].as_array().unwrap();
+    assert_eq!(embree.len(), 2);
+    for e in embree {
+        // The same 74 patches at 8×8 from the same camera: the triangles and bytes embree-ref
+        // prints are those estimated, its hits those of the same tessellation to a few
+        // silhouette pixels.
+        assert_eq!(field(e, "triangles"), 74.0 * 8.0 * 8.0 * 2.0);
+        assert_eq!(field(e, "geometry_bytes"), 74.0 * (81.0 + 128.0) * 12.0);
+        let (a, b) = (field(e, "hits"), field(ours, "hits"));
+        assert!(a > 0.0 && (a - b).abs() <= 0.02 * b, "{e} vs {ours}");
+    }
+}
+
+#[test]
 fn bad_arguments_fail_without_a_table() {
     let dir = temp_dir("bad");
     // Refused by the argument parser (clap's message: an `error:` line, then a hint).
@@ -487,7 +727,6 @@ fn bad_arguments_fail_without_a_table() {
         &["bench", "--repeat", "0"],
         &["bench", "--max-grid", "3"],
         &["bench", "--scaling", "scene.toml"],
-        &["bench", "--scaling", "--embree", "/bin/true"],
     ] {
         let out = patchtrace(args, &dir);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
@@ -507,6 +746,8 @@ fn bad_arguments_fail_without_a_table() {
     let missing = missing.to_str().unwrap();
     for args in [
         vec!["bench", "no-such-scene.toml"],
+        vec!["bench", "--scaling", "--embree", missing, "--quiet"],
+        vec!["bench", "--embree", "/bin/true", "--tess-tolerance", "1e-3"],
         // Not embree-ref: what it prints has no throughput.
         vec![
             "bench",

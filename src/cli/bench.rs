@@ -55,10 +55,13 @@ pub struct BenchArgs {
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
     /// Run this embree-ref binary on the same patches, camera and resolution
-    /// (OMP_NUM_THREADS = each thread count) and give every method's ratio to it.
-    #[arg(long, value_name = "PATH", conflicts_with = "scaling")]
+    /// (OMP_NUM_THREADS = each thread count), with single rays (--packet 1) and with packets
+    /// of 8 (--packet 8), and give every method's ratio to each. With --scaling, run it on
+    /// every grid, or skip it where its estimated memory is over the --max-memory budget.
+    #[arg(long, value_name = "PATH")]
     pub embree: Option<PathBuf>,
-    /// Measure k×k grids of the tea set (k = 1, 2, 4, 8, 12) seen from the front, 50° above.
+    /// Measure k×k grids of the tea set (k = 1, 2, 4, 8, 12) seen from the front, 50° above;
+    /// with --embree, embree-ref on each grid too.
     #[arg(long)]
     pub scaling: bool,
     /// Largest grid of --scaling.

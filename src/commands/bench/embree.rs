@@ -1,4 +1,5 @@
-//! embree-ref, the Embree-based reference tracer, run on the bench's view.
+//! embree-ref, the Embree-based reference tracer, run on the bench's view and on the
+//! `--scaling` grids.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -7,7 +8,8 @@ use std::process::Command;
 use anyhow::{Context as _, bail};
 use glam::{DVec2, DVec3};
 use patchtrace_patch::{BezierPatch, write_bpt};
-use patchtrace_render::{Camera, Scene};
+use patchtrace_render::accel::{BudgetSource, DEFAULT_MEMORY_FRACTION, human_bytes};
+use patchtrace_render::{Camera, MemoryBudget, Scene};
 
 use super::report::EmbreeRun;
 use super::scenes::TempDir;
@@ -16,6 +18,74 @@ use super::scenes::TempDir;
 /// packets of 8 (`--packet 8`, `rtcIntersect8` on blocks of 4×2 pixels, Embree's fastest path
 /// for coherent camera rays), in the order they are run.
 pub const PACKETS: [u32; 2] = [1, 8];
+
+/// Bytes per triangle of Embree's BVH and its build's scratch, on top of the geometry:
+/// embree-ref's peak resident size was 124 B per triangle on 960 teapots at 64×64 (7.9 M
+/// triangles, `RTC_BUILD_QUALITY_HIGH`), 18 B of them its vertex and index buffers; rounded up.
+const EMBREE_BVH_BYTES_PER_TRIANGLE: u64 = 112;
+
+/// What embree-ref will allocate for a scene, known from its patch count and grid alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EmbreeEstimate {
+    pub triangles: u64,
+    pub vertices: u64,
+    /// Vertices and indices, as embree-ref computes the `geometry_bytes` it prints.
+    pub geometry_bytes: u64,
+    /// Geometry plus [`EMBREE_BVH_BYTES_PER_TRIANGLE`] per triangle: the peak to expect.
+    pub peak_bytes: u64,
+}
+
+impl EmbreeEstimate {
+    /// embree-ref tessellates every patch into a `grid`×`grid` grid of quads with its own
+    /// (grid + 1)² vertices (3 f32, 12 B each) and 2·grid² triangles (3 u32 indices, 12 B each).
+    pub fn new(patches: usize, grid: u32) -> Self {
+        let patches = patches as u64;
+        let n = u64::from(grid);
+        let triangles = patches * n * n * 2;
+        let vertices = patches * (n + 1) * (n + 1);
+        let geometry_bytes = 12 * vertices + 12 * triangles;
+        Self {
+            triangles,
+            vertices,
+            geometry_bytes,
+            peak_bytes: geometry_bytes + EMBREE_BVH_BYTES_PER_TRIANGLE * triangles,
+        }
+    }
+
+    /// Why embree-ref should not be run, if it should not: its estimated peak is over
+    /// `budget`, or its 32-bit indices cannot number the vertices.
+    pub fn refusal(&self, budget: &MemoryBudget) -> Option<String> {
+        if self.vertices > u64::from(u32::MAX) {
+            return Some(format!(
+                "{} vertices, more than its 32-bit indices can number",
+                self.vertices
+            ));
+        }
+        let limit = budget.limit.filter(|&l| self.peak_bytes > l)?;
+        let allowed = match budget.source {
+            BudgetSource::Available(available) => format!(
+                "{:.0} % of the {} available is {} (--max-memory sets the limit)",
+                100.0 * DEFAULT_MEMORY_FRACTION,
+                human_bytes(available),
+                human_bytes(limit)
+            ),
+            BudgetSource::Scene => format!(
+                "the scene's render.max_memory allows {}",
+                human_bytes(limit)
+            ),
+            BudgetSource::Given | BudgetSource::Unknown => {
+                format!("--max-memory allows {}", human_bytes(limit))
+            }
+        };
+        Some(format!(
+            "would need {} ({} triangles: {} of vertices and indices, the rest BVH and build), \
+             but {allowed}",
+            human_bytes(self.peak_bytes),
+            self.triangles,
+            human_bytes(self.geometry_bytes)
+        ))
+    }
+}
 
 /// embree-ref, ready to trace the scene's patches: they are written in world space to one
 /// temporary `.bpt` (so object transforms, deformations and several objects all reach it)
@@ -50,19 +120,25 @@ fn camera_view(camera: &Camera) -> (DVec3, DVec3, DVec3, f64) {
     )
 }
 
+/// Every patch of `scene`, object after object, as `.bpt` in `path`: the scene's patches are
+/// in world space already, so embree-ref sees what the renderer traces. Returns how many.
+pub fn write_world_bpt(scene: &Scene, path: &Path) -> anyhow::Result<usize> {
+    let patches: Vec<BezierPatch> = scene
+        .objects
+        .iter()
+        .flat_map(|o| o.patches.iter().cloned())
+        .collect();
+    let mut file =
+        std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
+    write_bpt(&patches, &mut file).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(patches.len())
+}
+
 impl EmbreeRef {
     pub fn prepare(binary: &Path, scene: &Scene, tess_grid: u32) -> anyhow::Result<Self> {
-        let patches: Vec<BezierPatch> = scene
-            .objects
-            .iter()
-            .flat_map(|o| o.patches.iter().cloned())
-            .collect();
         let dir = TempDir::new("embree")?;
         let model = dir.0.join("scene.bpt");
-        let mut file = std::fs::File::create(&model)
-            .with_context(|| format!("cannot write {}", model.display()))?;
-        write_bpt(&patches, &mut file)
-            .with_context(|| format!("cannot write {}", model.display()))?;
+        write_world_bpt(scene, &model)?;
         let (eye, look, up, fov) = camera_view(&scene.camera);
         // `{}` prints the shortest decimal that reads back as the same f64.
         let mut view = Vec::new();
@@ -234,6 +310,48 @@ mod tests {
         let e = parse_embree(&text, 2, 1).unwrap();
         assert_eq!(e.triangles, Some(262_144));
         assert_eq!(e.hits, Some(250_000));
+    }
+
+    #[test]
+    fn estimate_matches_what_embree_ref_prints() {
+        // embree-ref on the teapot at 64×64 prints `triangles 262144` and
+        // `geometry_bytes 4768128`.
+        let e = EmbreeEstimate::new(32, 64);
+        assert_eq!(e.triangles, 262_144);
+        assert_eq!(e.vertices, 32 * 65 * 65);
+        assert_eq!(e.geometry_bytes, 4_768_128);
+        assert_eq!(
+            e.peak_bytes,
+            4_768_128 + EMBREE_BVH_BYTES_PER_TRIANGLE * 262_144
+        );
+    }
+
+    #[test]
+    fn refusal_names_the_need_and_the_limit() {
+        let e = EmbreeEstimate::new(32, 64);
+        assert_eq!(e.refusal(&MemoryBudget::given(e.peak_bytes)), None);
+        let unlimited = MemoryBudget {
+            limit: None,
+            source: BudgetSource::Unknown,
+        };
+        assert_eq!(e.refusal(&unlimited), None);
+        let text = e.refusal(&MemoryBudget::given(1 << 20)).unwrap();
+        assert!(text.starts_with("would need "), "{text}");
+        assert!(text.contains("262144 triangles"), "{text}");
+        assert!(text.contains("--max-memory allows 1.0 MiB"), "{text}");
+        let available = MemoryBudget {
+            limit: Some(1 << 20),
+            source: BudgetSource::Available(5 << 20),
+        };
+        let text = e.refusal(&available).unwrap();
+        assert!(
+            text.contains("80 % of the 5.0 MiB available is 1.0 MiB"),
+            "{text}"
+        );
+        // 101 306 patches at 256×256: 6.7 G vertices, past 32-bit indices whatever the budget.
+        let huge = EmbreeEstimate::new(101_306, 256);
+        let text = huge.refusal(&unlimited).unwrap();
+        assert!(text.contains("32-bit"), "{text}");
     }
 
     #[test]

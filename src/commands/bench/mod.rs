@@ -27,7 +27,7 @@ use serde::Serialize;
 
 use crate::cli::BenchArgs;
 use crate::interrupt::temporary_files;
-use embree::{EmbreeRef, PACKETS};
+use embree::{EmbreeEstimate, EmbreeRef, PACKETS};
 use measure::{Measurement, measure};
 use report::{Report, Run, fill_ratios, machine};
 use scenes::{BENCH_SCENE, embedded_scene};
@@ -39,11 +39,20 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         bail!("--threads names no thread count");
     }
     check_json_directory(args)?;
+    if let Some(binary) = &args.embree {
+        if args.accel.tess_tolerance.is_some() {
+            bail!(
+                "embree-ref tessellates on a grid: --embree takes --tess-grid, not --tess-tolerance"
+            );
+        }
+        // A path (not a bare name, which is looked up in PATH when run) must name a file:
+        // found out now rather than after minutes of measuring.
+        if binary.components().count() > 1 && !binary.is_file() {
+            bail!("cannot run embree-ref {}: no such file", binary.display());
+        }
+    }
     if args.scaling {
         return scaling::run(args, &threads);
-    }
-    if args.embree.is_some() && args.accel.tess_tolerance.is_some() {
-        bail!("embree-ref tessellates on a grid: --embree takes --tess-grid, not --tess-tolerance");
     }
     let (scene, scene_name) = bench_scene(args)?;
     let methods = if args.methods.is_empty() {
@@ -56,6 +65,13 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     for &method in &methods {
         let options = args.accel.options(method);
         budget.check(method.name(), &Accel::estimate(&scene.objects, &options))?;
+    }
+    if args.embree.is_some() {
+        let patches = scene.objects.iter().map(|o| o.patches.len()).sum();
+        let estimate = EmbreeEstimate::new(patches, args.accel.tess_grid());
+        if let Some(refusal) = estimate.refusal(&budget) {
+            bail!("embree-ref {refusal}: use a smaller --tess-grid");
+        }
     }
     let render_options = render_options(args);
     let embree = match &args.embree {

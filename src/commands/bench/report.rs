@@ -121,7 +121,10 @@ pub struct ScalingReport {
     pub tess_tolerance: Option<f64>,
     pub patches_per_set: usize,
     pub rows: Vec<ScalingRow>,
-    /// Methods left out of a step, and why.
+    /// embree-ref on every grid, one entry per grid and packet size (empty without
+    /// --embree).
+    pub embree: Vec<ScalingEmbreeRow>,
+    /// Methods (and embree-ref) left out of a step, and why.
     pub skipped: Vec<String>,
 }
 
@@ -134,6 +137,8 @@ pub struct ScalingRow {
     pub method: String,
     pub build_seconds: f64,
     pub render_seconds_best: f64,
+    /// The time to a first image: the build and the best render.
+    pub build_plus_render_seconds: f64,
     pub mrays_per_second_best: f64,
     pub mrays_per_second_median: f64,
     pub rays: u64,
@@ -141,6 +146,32 @@ pub struct ScalingRow {
     pub work_per_ray: WorkPerRay,
     pub geometry_bytes: usize,
     pub bvh_bytes: usize,
+}
+
+/// embree-ref with one packet size on one k×k grid: its figures, or why it was not run.
+#[derive(Debug, Serialize)]
+pub struct ScalingEmbreeRow {
+    pub grid: u32,
+    pub copies: u32,
+    pub patches: usize,
+    /// Rays per Embree call, as in [`EmbreeRun::packet`].
+    pub packet: u32,
+    /// Triangles at `--tess-grid` quads per patch side.
+    pub triangles: u64,
+    /// The peak memory estimated beforehand: geometry, BVH and build scratch.
+    pub estimated_bytes: u64,
+    /// Why embree-ref was not run on this grid (the figures below are then absent).
+    pub skipped: Option<String>,
+    /// Tessellation plus BVH build.
+    pub build_seconds: Option<f64>,
+    /// The best of `--repeat` passes.
+    pub render_seconds_best: Option<f64>,
+    /// The time to a first image: tessellation, BVH build and the best pass.
+    pub build_plus_render_seconds: Option<f64>,
+    pub mrays_per_second_best: Option<f64>,
+    /// Vertices and indices as embree-ref prints them (its BVH not counted).
+    pub geometry_bytes: Option<u64>,
+    pub hits: Option<u64>,
 }
 
 /// The CPU, core count and load of this machine, now.

@@ -1,4 +1,7 @@
-//! `patchtrace bench --scaling`: the methods on k×k grids of the tea set.
+//! `patchtrace bench --scaling`: the methods, and with `--embree` embree-ref, on k×k grids
+//! of the tea set.
+
+use std::path::Path;
 
 use anyhow::Context as _;
 use glam::{DAffine3, DVec3};
@@ -6,8 +9,9 @@ use patchtrace_patch::{Aabb, BezierPatch};
 use patchtrace_render::{Accel, Camera, Method, Object, RenderOptions, Scene};
 use rayon::ThreadPool;
 
+use super::embree::{EmbreeEstimate, EmbreeRef, PACKETS};
 use super::measure::measure;
-use super::report::{ScalingReport, ScalingRow, machine};
+use super::report::{ScalingEmbreeRow, ScalingReport, ScalingRow, machine};
 use super::scenes::{TEA_SET_SCENE, embedded_scene};
 use super::table::scaling_table;
 use super::{pool, render_options, unique, write_json};
@@ -150,6 +154,7 @@ pub fn run(args: &BenchArgs, threads: &[u32]) -> anyhow::Result<()> {
         tess_tolerance: args.accel.tess_tolerance,
         patches_per_set,
         rows: Vec::new(),
+        embree: Vec::new(),
         skipped: Vec::new(),
     };
     for k in grid_sizes(args.max_grid) {
@@ -157,6 +162,9 @@ pub fn run(args: &BenchArgs, threads: &[u32]) -> anyhow::Result<()> {
         let grid = Grid { k, scene: &scene };
         for &method in &methods {
             measure_on_grid(args, &pool, &grid, method, &render_options, &mut report);
+        }
+        if let Some(binary) = &args.embree {
+            embree_on_grid(args, binary, t, &grid, &mut report)?;
         }
     }
     print!("{}", scaling_table(&report));
@@ -221,6 +229,7 @@ fn measure_on_grid(
         method: method.name().into(),
         build_seconds: m.build.as_secs_f64(),
         render_seconds_best: m.best().as_secs_f64(),
+        build_plus_render_seconds: (m.build + m.best()).as_secs_f64(),
         mrays_per_second_best: m.mrays_per_second(m.best()),
         mrays_per_second_median: m.mrays_per_second(m.median()),
         rays: m.counters.rays.total(),
@@ -231,8 +240,76 @@ fn measure_on_grid(
     });
 }
 
+/// Runs embree-ref with each packet size on `grid`, the whole grid written in world space as
+/// one `.bpt` and traced from the grid's camera at `threads` threads, and adds its rows to
+/// `report`; or, where its estimated memory is over the budget, adds rows that say it was
+/// skipped and why, without writing the model. A failing embree-ref is an error: the peer
+/// was asked for.
+fn embree_on_grid(
+    args: &BenchArgs,
+    binary: &Path,
+    threads: u32,
+    grid: &Grid,
+    report: &mut ScalingReport,
+) -> anyhow::Result<()> {
+    let k = grid.k;
+    let patches: usize = grid.scene.objects.iter().map(|o| o.patches.len()).sum();
+    let estimate = EmbreeEstimate::new(patches, args.accel.tess_grid());
+    let row = |packet: u32| ScalingEmbreeRow {
+        grid: k,
+        copies: k * k,
+        patches,
+        packet,
+        triangles: estimate.triangles,
+        estimated_bytes: estimate.peak_bytes,
+        skipped: None,
+        build_seconds: None,
+        render_seconds_best: None,
+        build_plus_render_seconds: None,
+        mrays_per_second_best: None,
+        geometry_bytes: None,
+        hits: None,
+    };
+    let budget = args.accel.budget(grid.scene.max_memory);
+    if let Some(refusal) = estimate.refusal(&budget) {
+        report
+            .skipped
+            .push(format!("embree-ref on {k}x{k}: {refusal}"));
+        for packet in PACKETS {
+            report.embree.push(ScalingEmbreeRow {
+                skipped: Some(refusal.clone()),
+                ..row(packet)
+            });
+        }
+        return Ok(());
+    }
+    let embree = EmbreeRef::prepare(binary, grid.scene, args.accel.tess_grid())?;
+    for packet in PACKETS {
+        let e = embree.run(threads, args.repeat, packet)?;
+        if !args.quiet {
+            eprintln!(
+                "patchtrace bench: {k}x{k} tea sets ({patches} patches), embree-ref --packet \
+                 {packet}: build {} s, best pass {:.3} s",
+                e.build_seconds.map_or("?".into(), |b| format!("{b:.3}")),
+                e.trace_seconds
+            );
+        }
+        report.embree.push(ScalingEmbreeRow {
+            build_seconds: e.build_seconds,
+            render_seconds_best: Some(e.trace_seconds),
+            build_plus_render_seconds: e.build_seconds.map(|b| b + e.trace_seconds),
+            mrays_per_second_best: Some(e.mrays_per_second),
+            geometry_bytes: e.geometry_bytes,
+            hits: e.hits,
+            ..row(packet)
+        });
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
+    use super::super::embree::write_world_bpt;
     use super::*;
 
     #[test]
@@ -241,5 +318,36 @@ mod tests {
         assert_eq!(grid_sizes(3), [1, 2, 3]);
         assert_eq!(grid_sizes(1), [1]);
         assert_eq!(grid_sizes(16), [1, 2, 4, 8, 12, 16]);
+    }
+
+    /// The 2×2 grid embree-ref is given reads back as the scaling scene's world-space
+    /// patches: as many, in the same order, every coordinate bit for bit.
+    #[test]
+    fn the_grid_embree_ref_reads_is_the_scaling_scene() {
+        let base = embedded_scene(TEA_SET_SCENE, "teaset-grid-test").unwrap();
+        let tea_set: Vec<Object> = base
+            .objects
+            .iter()
+            .filter(|o| o.name != "ground")
+            .cloned()
+            .collect();
+        let scene = tea_set_grid(&base, &tea_set, 2, 64, 48).unwrap();
+        let expected: Vec<BezierPatch> = scene
+            .objects
+            .iter()
+            .flat_map(|o| o.patches.iter().cloned())
+            .collect();
+        assert_eq!(expected.len(), 4 * 74);
+        // The copies are shifted apart: the grid is not four times the same set.
+        assert_ne!(expected[0], expected[74]);
+
+        let dir = super::super::scenes::TempDir::new("grid-bpt-test").unwrap();
+        let path = dir.0.join("grid.bpt");
+        assert_eq!(write_world_bpt(&scene, &path).unwrap(), expected.len());
+        let read = patchtrace_patch::read_bpt(&path).unwrap();
+        assert_eq!(read.len(), expected.len());
+        for (i, (a, b)) in read.iter().zip(&expected).enumerate() {
+            assert_eq!(a, b, "patch {i}");
+        }
     }
 }

@@ -242,7 +242,7 @@ fn view_mismatch(report: &Report) -> Option<String> {
     ))
 }
 
-/// The `--scaling` report, one row per method and grid.
+/// The `--scaling` report: per grid, one row per method, then embree-ref's rows.
 pub fn scaling_table(report: &ScalingReport) -> String {
     let mut out = format!(
         "patchtrace bench --scaling: k x k tea sets ({} patches each) seen from the front, \
@@ -259,35 +259,88 @@ pub fn scaling_table(report: &ScalingReport) -> String {
         tessellation_text(report.tess_grid, report.tess_tolerance),
     );
     out += &machine_line(&report.machine);
+    if !report.embree.is_empty() {
+        out += &format!(
+            "embree-ref: each grid in world space as one .bpt, tessellated {}x{}, same camera; \
+             embree-ref-1 traces single rays (rtcIntersect1), embree-ref-8 packets of 8 \
+             (rtcIntersect8)\n",
+            report.tess_grid, report.tess_grid
+        );
+    }
     out.push('\n');
     let mut headers = vec![
-        "method", "grid", "patches", "build[s]", "best[s]", "Mrays/s", "ns/ray", "hits[%]",
+        "method",
+        "grid",
+        "patches",
+        "build[s]",
+        "best[s]",
+        "build+best[s]",
+        "Mrays/s",
+        "ns/ray",
+        "hits[%]",
     ];
     headers.extend(WORK_HEADERS);
     headers.extend(["geometry[KiB]", "BVH[KiB]"]);
     let mut rows = vec![cells(&headers)];
-    for r in &report.rows {
-        let mut row = vec![
-            r.method.clone(),
-            format!("{}x{}", r.grid, r.grid),
-            r.patches.to_string(),
-            fixed(r.build_seconds, 3),
-            fixed(r.render_seconds_best, 4),
-            fixed(r.mrays_per_second_best, 2),
-            fixed(1e3 / r.mrays_per_second_best.max(f64::MIN_POSITIVE), 1),
-            optional(
-                r.hits
-                    .map(|h| 100.0 * h as f64 / f64::from(report.width * report.height)),
-                1,
-            ),
-        ];
-        row.extend(work_cells(&r.work_per_ray));
-        row.extend([kib(r.geometry_bytes), kib(r.bvh_bytes)]);
-        rows.push(row);
+    let pixels = f64::from(report.width) * f64::from(report.height);
+    let percent = |hits: Option<u64>| optional(hits.map(|h| 100.0 * h as f64 / pixels), 1);
+    let ns_per_ray = |mrays: f64| fixed(1e3 / mrays.max(f64::MIN_POSITIVE), 1);
+    let grids = unique(&report.rows.iter().map(|r| r.grid).collect::<Vec<_>>());
+    let embree_grids = report.embree.iter().map(|e| e.grid);
+    let grids = unique(&grids.into_iter().chain(embree_grids).collect::<Vec<_>>());
+    for k in grids {
+        for r in report.rows.iter().filter(|r| r.grid == k) {
+            let mut row = vec![
+                r.method.clone(),
+                format!("{k}x{k}"),
+                r.patches.to_string(),
+                fixed(r.build_seconds, 3),
+                fixed(r.render_seconds_best, 4),
+                fixed(r.build_plus_render_seconds, 3),
+                fixed(r.mrays_per_second_best, 2),
+                ns_per_ray(r.mrays_per_second_best),
+                percent(r.hits),
+            ];
+            row.extend(work_cells(&r.work_per_ray));
+            row.extend([kib(r.geometry_bytes), kib(r.bvh_bytes)]);
+            rows.push(row);
+        }
+        for e in report.embree.iter().filter(|e| e.grid == k) {
+            let mut row = vec![
+                format!("embree-ref-{}", e.packet),
+                format!("{k}x{k}"),
+                e.patches.to_string(),
+            ];
+            if e.skipped.is_some() {
+                row.push("skipped".into());
+                row.resize(headers.len(), "-".into());
+            } else {
+                row.extend([
+                    optional(e.build_seconds, 3),
+                    optional(e.render_seconds_best, 4),
+                    optional(e.build_plus_render_seconds, 3),
+                    optional(e.mrays_per_second_best, 2),
+                    e.mrays_per_second_best.map_or("-".into(), ns_per_ray),
+                    percent(e.hits),
+                ]);
+                row.extend(std::iter::repeat_n("-".to_string(), WORK_HEADERS.len()));
+                row.extend([
+                    e.geometry_bytes.map_or("-".into(), |b| kib(b as usize)),
+                    "-".into(),
+                ]);
+            }
+            rows.push(row);
+        }
     }
     out += &aligned(&rows);
-    out += "(ns/ray at the given thread count; work per ray as in `patchtrace bench`, BVH \
-            traversal steps not counted)\n";
+    out += "(ns/ray at the given thread count; build+best: the build and the best render, the \
+            time to a first image; work per ray as in `patchtrace bench`, BVH traversal steps \
+            not counted";
+    if !report.embree.is_empty() {
+        out += "; embree-ref's build is its tessellation and BVH build, its geometry its \
+                vertices and indices, its BVH not counted";
+    }
+    out += ")\n";
     for s in &report.skipped {
         out += &format!("skipped: {s}\n");
     }
