@@ -53,12 +53,13 @@ impl EmbreeEstimate {
     }
 
     /// Why embree-ref should not be run, if it should not: its estimated peak is over
-    /// `budget`, or its 32-bit indices cannot number the vertices.
+    /// `budget`, or its 32-bit vertex indices and primitive ids cannot number the vertices
+    /// and triangles.
     pub fn refusal(&self, budget: &MemoryBudget) -> Option<String> {
-        if self.vertices > u64::from(u32::MAX) {
+        if self.vertices.max(self.triangles) > u64::from(u32::MAX) {
             return Some(format!(
-                "{} vertices, more than its 32-bit indices can number",
-                self.vertices
+                "would have {} vertices and {} triangles, more than its 32-bit indices can number",
+                self.vertices, self.triangles
             ));
         }
         let limit = budget.limit.filter(|&l| self.peak_bytes > l)?;
@@ -348,10 +349,17 @@ mod tests {
             text.contains("80 % of the 5.0 MiB available is 1.0 MiB"),
             "{text}"
         );
-        // 101 306 patches at 256×256: 6.7 G vertices, past 32-bit indices whatever the budget.
-        let huge = EmbreeEstimate::new(101_306, 256);
-        let text = huge.refusal(&unlimited).unwrap();
-        assert!(text.contains("32-bit"), "{text}");
+        // 101 306 patches at 256×256: 6.7 G vertices, past 32-bit indices whatever the budget;
+        // 16 000 at 512×512 have 4.2 G vertices but 8.4 G triangles.
+        for (patches, grid) in [(101_306, 256), (16_000, 512)] {
+            let text = EmbreeEstimate::new(patches, grid)
+                .refusal(&unlimited)
+                .unwrap();
+            assert!(
+                text.starts_with("would have ") && text.contains("32-bit"),
+                "{text}"
+            );
+        }
     }
 
     #[test]
