@@ -260,7 +260,7 @@ fn parse_embree(stdout: &str, threads: u32, packet: u32) -> Result<EmbreeRun, St
 mod tests {
     use super::*;
 
-    const SINGLE: &str = "model /tmp/x.bpt patches 32 tess 64 triangles 262144\n\
+    const SINGLE: &str = "model models/x.bpt patches 32 tess 64 triangles 262144\n\
                           tessellate_s 0.0300 build_s 0.0500\n\
                           geometry_bytes 4718592\n\
                           threads 2 image 1024x768 hits 250000\n\
@@ -307,7 +307,7 @@ mod tests {
 
     #[test]
     fn a_model_path_with_spaces_does_not_shift_the_values() {
-        let text = SINGLE.replace("/tmp/x.bpt", "/tmp/a b c/x.bpt");
+        let text = SINGLE.replace("models/x.bpt", "my models/x 2.bpt");
         let e = parse_embree(&text, 2, 1).unwrap();
         assert_eq!(e.triangles, Some(262_144));
         assert_eq!(e.hits, Some(250_000));
