@@ -1,7 +1,7 @@
 //! `patchtrace bench`: the render-phase speed, intersection work and memory of every
 //! intersection method on one view, for one or more thread counts, optionally against
-//! embree-ref tracing the same patches from the same camera; `--scaling` measures the same on
-//! k×k grids of the tea set.
+//! embree-ref tracing the same patches from the same camera, with single rays and with
+//! packets of 8; `--scaling` measures the same on k×k grids of the tea set.
 //!
 //! Figures are those of `render --stats`: rays traced (`RayCounts::total`) over the wall time
 //! of `patchtrace_render::render`, here the best and the median of `--repeat` renders after
@@ -27,7 +27,7 @@ use serde::Serialize;
 
 use crate::cli::BenchArgs;
 use crate::interrupt::temporary_files;
-use embree::EmbreeRef;
+use embree::{EmbreeEstimate, EmbreeRef, PACKETS};
 use measure::{Measurement, measure};
 use report::{Report, Run, fill_ratios, machine};
 use scenes::{BENCH_SCENE, embedded_scene};
@@ -39,11 +39,20 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         bail!("--threads names no thread count");
     }
     check_json_directory(args)?;
+    if let Some(binary) = &args.embree {
+        if args.accel.tess_tolerance.is_some() {
+            bail!(
+                "embree-ref tessellates on a grid: --embree takes --tess-grid, not --tess-tolerance"
+            );
+        }
+        // A path (not a bare name, which is looked up in PATH when run) must name a file:
+        // found out now rather than after minutes of measuring.
+        if binary.components().count() > 1 && !binary.is_file() {
+            bail!("cannot run embree-ref {}: no such file", binary.display());
+        }
+    }
     if args.scaling {
         return scaling::run(args, &threads);
-    }
-    if args.embree.is_some() && args.accel.tess_tolerance.is_some() {
-        bail!("embree-ref tessellates on a grid: --embree takes --tess-grid, not --tess-tolerance");
     }
     let (scene, scene_name) = bench_scene(args)?;
     let methods = if args.methods.is_empty() {
@@ -57,6 +66,13 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let options = args.accel.options(method);
         budget.check(method.name(), &Accel::estimate(&scene.objects, &options))?;
     }
+    if args.embree.is_some() {
+        let patches = scene.objects.iter().map(|o| o.patches.len()).sum();
+        let estimate = EmbreeEstimate::new(patches, args.accel.tess_grid());
+        if let Some(refusal) = estimate.refusal(&budget) {
+            bail!("embree-ref {refusal}: use a smaller --tess-grid");
+        }
+    }
     let render_options = render_options(args);
     let embree = match &args.embree {
         Some(binary) => Some(EmbreeRef::prepare(binary, &scene, args.accel.tess_grid())?),
@@ -68,11 +84,18 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let mut runs = Vec::new();
     for &t in &threads {
         let pool = pool(t)?;
+        // Both of embree-ref's modes right before the methods at the same thread count, so
+        // that a drift in load reaches the peer and the methods alike.
         if let Some(e) = &embree {
-            if !args.quiet {
-                eprintln!("patchtrace bench: embree-ref, {}", threads_text(t));
+            for packet in PACKETS {
+                if !args.quiet {
+                    eprintln!(
+                        "patchtrace bench: embree-ref --packet {packet}, {}",
+                        threads_text(t)
+                    );
+                }
+                embree_runs.push(e.run(t, args.repeat, packet)?);
             }
-            embree_runs.push(e.run(t, args.repeat)?);
         }
         for &method in &methods {
             let options = args.accel.options(method);
@@ -190,7 +213,8 @@ fn method_run(method: Method, threads: u32, m: &Measurement) -> Run {
         geometry_bytes: m.geometry_bytes,
         bvh_bytes: m.bvh_bytes,
         speedup: None,
-        embree_ratio: None,
+        ratio_to_embree_packet1: None,
+        ratio_to_embree_packet8: None,
     }
 }
 
