@@ -398,3 +398,68 @@ fn embedded_scene_writes_teapot_png_in_the_current_directory() {
     // --quick: a quarter of the resolution per axis.
     assert_eq!((img.width(), img.height()), (16, 12));
 }
+
+/// `--stats` times the render's phases without changing the image: the PNG is byte for
+/// byte the one rendered without it (at 1 and 2 threads), and the phase table lists every
+/// phase with a non-negative time, shares summing to 100 % and camera rays taking time.
+#[test]
+fn stats_time_the_phases_and_change_no_pixel() {
+    let dir = temp_dir("phases");
+    write_scene(&dir, "s.toml", "");
+    let run = |output: &str, threads: &str, stats: bool| {
+        let mut args = vec!["render", "s.toml", "-o", output, "--threads", threads];
+        args.extend(["--quiet"]);
+        if stats {
+            args.push("--stats");
+        }
+        let out = patchtrace(&args, &dir);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (
+            std::fs::read(dir.join(output)).unwrap(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+        )
+    };
+    let (plain, _) = run("plain.png", "1", false);
+    let (timed1, stats) = run("timed1.png", "1", true);
+    let (timed2, _) = run("timed2.png", "2", true);
+    assert!(plain == timed1, "--stats changed the image");
+    assert!(plain == timed2, "--stats at 2 threads changed the image");
+
+    let phases = [
+        "camera rays",
+        "shadow rays (any-hit)",
+        "bounce rays",
+        "shading (BSDF, lights)",
+        "film",
+        "other",
+    ];
+    let mut seconds = Vec::new();
+    let mut shares = Vec::new();
+    for phase in phases {
+        let line = stats
+            .lines()
+            .find(|l| l.trim_start().starts_with(phase))
+            .unwrap_or_else(|| panic!("no phase `{phase}` in:\n{stats}"));
+        let fields: Vec<&str> = line[line.find(phase).unwrap() + phase.len()..]
+            .split_whitespace()
+            .collect();
+        assert_eq!(fields.len(), 2, "{line}");
+        let s: f64 = fields[0].parse().unwrap();
+        let share: f64 = fields[1].trim_end_matches('%').parse().unwrap();
+        assert!(s >= 0.0 && share >= 0.0, "{line}");
+        seconds.push(s);
+        shares.push(share);
+    }
+    // Six shares printed to 0.1 % each round by at most 0.05 %.
+    let sum: f64 = shares.iter().sum();
+    assert!(
+        (sum - 100.0).abs() <= 0.3 + 1e-9,
+        "shares sum to {sum}:\n{stats}"
+    );
+    // Printed to the millisecond: the tiny render's camera rays are shown by their share.
+    assert!(shares[0] > 0.0, "no camera-ray time:\n{stats}");
+}

@@ -13,6 +13,7 @@ use patchtrace_patch::{Ray, Work};
 
 use crate::accel::{Accel, SurfaceHit};
 use crate::material::{Color, Material};
+use crate::phases::{Clock, NoClock, Phase};
 use crate::sampler::{Sampler, cosine_hemisphere, to_world};
 use crate::scene::Scene;
 use crate::stats::RenderCounters;
@@ -179,11 +180,26 @@ impl<'a> Context<'a> {
         sampler: &mut Sampler,
         counters: &mut RenderCounters,
     ) -> Color {
+        self.sample_timed(ray, first, first_work, sampler, counters, &mut NoClock)
+    }
+
+    /// [`Context::sample`], telling `clock` when its secondary rays are traced (shading
+    /// before each, [`Phase::Shadow`] or [`Phase::Bounce`] after).
+    #[inline(always)]
+    pub(crate) fn sample_timed<C: Clock>(
+        &self,
+        ray: &Ray,
+        first: Option<&SurfaceHit>,
+        first_work: &Work,
+        sampler: &mut Sampler,
+        counters: &mut RenderCounters,
+        clock: &mut C,
+    ) -> Color {
         match self.kind {
-            IntegratorKind::Shaded => self.path(ray, first.copied(), sampler, counters),
+            IntegratorKind::Shaded => self.path(ray, first.copied(), sampler, counters, clock),
             IntegratorKind::Ao => match first {
                 None => Color::ONE,
-                Some(h) => self.ambient_occlusion(ray, h, sampler, counters),
+                Some(h) => self.ambient_occlusion(ray, h, sampler, counters, clock),
             },
             IntegratorKind::Depth => first.map_or(Color::ZERO, |h| {
                 let (near, far) = self.depth_range;
@@ -201,12 +217,13 @@ impl<'a> Context<'a> {
 
     /// One ambient-occlusion probe from the hit `h` of `ray`: white if it escapes.
     #[inline(never)]
-    fn ambient_occlusion(
+    fn ambient_occlusion<C: Clock>(
         &self,
         ray: &Ray,
         h: &SurfaceHit,
         sampler: &mut Sampler,
         counters: &mut RenderCounters,
+        clock: &mut C,
     ) -> Color {
         let n = facing(h.normal, ray.dir);
         let ns = facing(h.shading_normal, ray.dir);
@@ -216,21 +233,21 @@ impl<'a> Context<'a> {
         }
         counters.rays.ambient_occlusion += 1;
         let probe = spawn_ray(h, w, self.ao_distance);
-        if self.occluded_from(&probe, h, counters) {
-            Color::ZERO
-        } else {
-            Color::ONE
-        }
+        clock.lap(Phase::Shading);
+        let occluded = self.occluded_from(&probe, h, counters);
+        clock.lap(Phase::Shadow);
+        if occluded { Color::ZERO } else { Color::ONE }
     }
 
     /// The path tracer.
     #[inline(never)]
-    fn path(
+    fn path<C: Clock>(
         &self,
         camera_ray: &Ray,
         first: Option<SurfaceHit>,
         sampler: &mut Sampler,
         counters: &mut RenderCounters,
+        clock: &mut C,
     ) -> Color {
         let mut path = PathState {
             radiance: Color::ZERO,
@@ -250,10 +267,12 @@ impl<'a> Context<'a> {
             if path.depth >= self.scene.max_depth {
                 break;
             }
-            if !self.scatter(&mut path, &h, sampler, counters) {
+            if !self.scatter(&mut path, &h, sampler, counters, clock) {
                 break;
             }
+            clock.lap(Phase::Shading);
             hit = self.trace_from(&path.ray, &h, counters);
+            clock.lap(Phase::Bounce);
         }
         path.radiance
     }
@@ -279,12 +298,13 @@ impl<'a> Context<'a> {
 
     /// Shades the hit `h` of `path.ray`: light sampling, then a BSDF-sampled bounce that
     /// becomes the path's next ray. False when the path ends here.
-    fn scatter(
+    fn scatter<C: Clock>(
         &self,
         path: &mut PathState,
         h: &SurfaceHit,
         sampler: &mut Sampler,
         counters: &mut RenderCounters,
+        clock: &mut C,
     ) -> bool {
         let material = if path.after_diffuse {
             &self.material(h).regularized(REGULARIZED_ROUGHNESS)
@@ -308,7 +328,7 @@ impl<'a> Context<'a> {
                 ng,
                 ns,
             };
-            self.sample_lights(path, h, &shading, sampler, counters);
+            self.sample_lights(path, h, &shading, sampler, counters, clock);
         }
 
         let Some(bs) = material.sample(wo, ns, sampler.next_2d(), sampler.next_1d()) else {
@@ -344,13 +364,14 @@ impl<'a> Context<'a> {
     }
 
     /// Next-event estimation at `h`: one sample of each light, with a shadow ray.
-    fn sample_lights(
+    fn sample_lights<C: Clock>(
         &self,
         path: &mut PathState,
         h: &SurfaceHit,
         shading: &Shading,
         sampler: &mut Sampler,
         counters: &mut RenderCounters,
+        clock: &mut C,
     ) {
         let Shading {
             material,
@@ -371,7 +392,10 @@ impl<'a> Context<'a> {
             }
             counters.rays.shadow += 1;
             let shadow = spawn_ray(h, ls.wi, ls.distance);
-            if !self.occluded_from(&shadow, h, counters) {
+            clock.lap(Phase::Shading);
+            let occluded = self.occluded_from(&shadow, h, counters);
+            clock.lap(Phase::Shadow);
+            if !occluded {
                 // Power heuristic (Veach and Guibas, SIGGRAPH 1995) against BSDF
                 // sampling, which can also reach area lights.
                 let weight = if light.is_delta() {

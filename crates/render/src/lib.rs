@@ -1,7 +1,8 @@
 //! The patchtrace renderer, in the style of pbrt-v4: a scene file is loaded into patches
 //! ([`scene`]), prepared for one intersection method under a BVH ([`accel`]), and rendered
 //! ([`render`](mod@render)) by an [`integrator`] through a pinhole [`camera`] onto a
-//! [`film`] that is written by [`output`]; [`stats`] reports what it cost.
+//! [`film`] that is written by [`output`]; [`stats`] reports what it cost, and [`phases`] where
+//! the render's time went.
 //!
 //! Data flows one way: scene → accel → integrator → film → output.
 
@@ -15,6 +16,7 @@ pub mod integrator;
 pub mod light;
 pub mod material;
 pub mod output;
+pub mod phases;
 pub mod render;
 pub mod sampler;
 pub mod scene;
@@ -37,8 +39,10 @@ pub use output::{
     Fingerprint, Format, FrameTag, Grid, OutputError, Piece, PieceInfo, TemporaryFiles, Window,
     write_image,
 };
+pub use phases::{Phase, PhaseTimes};
 pub use render::{
-    Progress, RenderOptions, TILE, crop_window, new_film, render, render_into, trace_pixel_centres,
+    Progress, RenderOptions, TILE, crop_window, new_film, render, render_into, render_timed,
+    trace_pixel_centres,
 };
 pub use sampler::Sampler;
 pub use scene::{Object, Scene, SceneError};

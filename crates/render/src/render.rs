@@ -15,6 +15,7 @@ use crate::camera::{Camera, Footprint};
 use crate::film::{Aov, Film};
 use crate::integrator::{Context, IntegratorKind, heat_color};
 use crate::material::Color;
+use crate::phases::{Clock, Merge, NoClock, Phase, PhaseTimer, PhaseTimes};
 use crate::sampler::{Sampler, r2_point};
 use crate::scene::Scene;
 use crate::stats::RenderCounters;
@@ -168,6 +169,28 @@ pub fn render_into(
     options: &RenderOptions,
     film: &mut Film,
 ) -> RenderCounters {
+    render_tiles::<NoClock>(scene, accel, options, film).0
+}
+
+/// [`render`], also timing the render loop's phases ([`crate::phases`]): the same image and
+/// counters, bit for bit, for a few clock reads per packet of camera rays.
+pub fn render_timed(
+    scene: &Scene,
+    accel: &Accel,
+    options: &RenderOptions,
+) -> (Film, RenderCounters, PhaseTimes) {
+    let mut film = new_film(scene, options);
+    let (counters, times) = render_tiles::<PhaseTimer>(scene, accel, options, &mut film);
+    (film, counters, times)
+}
+
+/// [`render_into`] with the clock `C`, whose tiles' times are summed.
+fn render_tiles<C: Clock>(
+    scene: &Scene,
+    accel: &Accel,
+    options: &RenderOptions,
+    film: &mut Film,
+) -> (RenderCounters, C::Times) {
     let camera = &scene.camera;
     let [wx0, wx1, wy0, wy1] = window(scene, options);
     assert!(
@@ -193,7 +216,7 @@ pub fn render_into(
     // serial assembly of the image (which took 10–20 ms of a 100 ms render at 1024×768).
     let width = (wx1 - wx0) as usize;
     let band_len = width * TILE as usize;
-    let band_counters: Vec<RenderCounters> = film
+    let band_counters: Vec<(RenderCounters, C::Times)> = film
         .color
         .par_chunks_mut(band_len)
         .zip(film.aov.par_chunks_mut(band_len))
@@ -211,14 +234,16 @@ pub fn render_into(
                     let tx = wx0 + column as u32 * TILE;
                     let tile = [tx, (tx + TILE).min(wx1), ty, (ty + TILE).min(wy1)];
                     let mut pixels = TilePixels { colors, aovs };
-                    let c = render_tile(&ctx, options, tile, &footprints, exposure, &mut pixels);
+                    let c =
+                        render_tile::<C>(&ctx, options, tile, &footprints, exposure, &mut pixels);
                     if let Some(progress) = progress {
                         progress.tile_done();
                     }
                     c
                 })
-                .reduce(RenderCounters::default, |mut a, b| {
-                    a += b;
+                .reduce(Default::default, |mut a, b| {
+                    a.0 += b.0;
+                    a.1.merge(b.1);
                     a
                 })
         })
@@ -227,13 +252,15 @@ pub fn render_into(
         progress.finish();
     }
     let mut counters = RenderCounters::default();
-    for c in band_counters {
+    let mut times = C::Times::default();
+    for (c, t) in band_counters {
         counters += c;
+        times.merge(t);
     }
     if options.integrator == IntegratorKind::Cost {
         colour_cost(film);
     }
-    counters
+    (counters, times)
 }
 
 /// A band of `width`-pixel rows cut into its tiles' TILE-wide parts of rows, tile by tile:
@@ -315,14 +342,16 @@ impl TilePixels<'_, '_> {
 /// pixel's.
 ///
 /// [`Camera::footprint`]: crate::camera::Camera::footprint
-fn render_tile(
+fn render_tile<C: Clock>(
     ctx: &Context,
     options: &RenderOptions,
     [x0, x1, y0, y1]: [u32; 4],
     footprints: &[Footprint],
     exposure: f64,
     pixels: &mut TilePixels,
-) -> RenderCounters {
+) -> (RenderCounters, C::Times) {
+    let mut clock = C::default();
+    clock.start();
     let rect = [x0, x1, y0, y1].map(f64::from);
     let may_hit = footprints.iter().any(|f| f.may_meet(rect));
     let camera_rays = if options.spp > 1 {
@@ -348,15 +377,17 @@ fn render_tile(
         camera_rays,
     };
     if may_hit {
-        tile.render(pixels, &mut counters, ctx.accel);
+        tile.render(pixels, &mut counters, ctx.accel, &mut clock);
     } else if ctx.kind.misses_are_uniform() {
         // Every pixel would compute what the first one does.
-        let first = tile.render_one(&mut counters, &Culled);
+        let first = tile.render_one(&mut counters, &Culled, &mut clock);
+        clock.lap(Phase::Other);
         pixels.fill_with(|_, _| first);
+        clock.lap(Phase::Film);
     } else {
-        tile.render(pixels, &mut counters, &Culled);
+        tile.render(pixels, &mut counters, &Culled, &mut clock);
     }
-    counters
+    (counters, clock.finish())
 }
 
 /// What every pixel of a tile shares.
@@ -416,17 +447,18 @@ impl TileJob<'_> {
     /// Renders every pixel of the tile, block by block of up to [`PACKET`] pixels, whose
     /// camera rays are traced together (one packet per sample index).
     #[inline]
-    fn render(
+    fn render<C: Clock>(
         &self,
         pixels: &mut TilePixels,
         counters: &mut RenderCounters,
         intersect: &impl Intersect,
+        clock: &mut C,
     ) {
         let blocks = pixels.blocks();
         if self.options.spp > 1 {
             for (at, n) in blocks {
                 let at = &at[..n];
-                self.jittered_block(at, counters, intersect, |k, p| pixels.set(at[k], p));
+                self.jittered_block(at, counters, intersect, clock, |k, p| pixels.set(at[k], p));
             }
             return;
         }
@@ -441,41 +473,51 @@ impl TileJob<'_> {
         let mut rays = [Ray::new(camera.eye, camera.forward()); PACKET];
         for (at, n) in blocks {
             let at = &at[..n];
+            clock.begin_packet();
             for (ray, &(column, row)) in rays.iter_mut().zip(at) {
                 ray.dir = camera.direction_from_terms(columns[column], rows[row]);
             }
             intersect.intersect_packet(&rays[..n], |k, hit, work| {
+                clock.lap(Phase::Camera);
                 let (column, row) = at[k];
                 let (x, y) = (x0 + column as u32, y0 + row as u32);
-                let pixel = self.centre_pixel(x, y, &rays[k], hit, work, counters);
+                let pixel = self.centre_pixel(x, y, &rays[k], hit, work, counters, clock);
+                clock.lap(Phase::Shading);
                 pixels.set(at[k], pixel);
+                clock.lap(Phase::Film);
             });
+            clock.end_packet();
         }
     }
 
     /// The tile's top-left pixel.
-    fn render_one(
+    fn render_one<C: Clock>(
         &self,
         counters: &mut RenderCounters,
         intersect: &impl Intersect,
+        clock: &mut C,
     ) -> (Color, Aov) {
         let [x, y] = self.origin;
         if self.options.spp > 1 {
             let mut pixel = Default::default();
-            self.jittered_block(&[(0, 0)], counters, intersect, |_, p| pixel = p);
+            self.jittered_block(&[(0, 0)], counters, intersect, clock, |_, p| pixel = p);
             pixel
         } else {
+            clock.lap(Phase::Other);
             let ray = self.ctx.scene.camera.ray(x, y, DVec2::splat(0.5));
             let mut work = Work::default();
             let hit = intersect.intersect(&ray, &mut work);
-            self.centre_pixel(x, y, &ray, hit.as_ref(), &work, counters)
+            clock.lap(Phase::Camera);
+            let pixel = self.centre_pixel(x, y, &ray, hit.as_ref(), &work, counters, clock);
+            clock.lap(Phase::Shading);
+            pixel
         }
     }
 
     /// One sample through the centre of pixel (x, y), whose ray `ray` found `hit` with
     /// `work`.
     #[inline(always)]
-    fn centre_pixel(
+    fn centre_pixel<C: Clock>(
         &self,
         x: u32,
         y: u32,
@@ -483,12 +525,15 @@ impl TileJob<'_> {
         hit: Option<&SurfaceHit>,
         work: &Work,
         counters: &mut RenderCounters,
+        clock: &mut C,
     ) -> (Color, Aov) {
         let mut aov = Aov::default();
         aov.record(hit);
         aov.cost = work.total() as f32;
         let mut sampler = Sampler::new(x, y, 0, self.options.seed);
-        let c = self.ctx.sample(ray, hit, work, &mut sampler, counters);
+        let c = self
+            .ctx
+            .sample_timed(ray, hit, work, &mut sampler, counters, clock);
         counters.work += *work;
         // A NaN or ∞ sample (never expected) must not poison the pixel.
         let mut sum = Color::ZERO;
@@ -503,11 +548,12 @@ impl TileJob<'_> {
     /// sample index in one packet; `write(k, pixel)` receives pixel k's colour and AOVs.
     /// Each pixel's samples are summed in their order, as they would be alone.
     #[inline]
-    fn jittered_block(
+    fn jittered_block<C: Clock>(
         &self,
         at: &[(usize, usize)],
         counters: &mut RenderCounters,
         intersect: &impl Intersect,
+        clock: &mut C,
         mut write: impl FnMut(usize, (Color, Aov)),
     ) {
         let (camera, seed, spp) = (&self.ctx.scene.camera, self.options.seed, self.options.spp);
@@ -525,36 +571,48 @@ impl TileJob<'_> {
         let mut works = [Work::default(); PACKET];
         let mut rays = [Ray::new(camera.eye, camera.forward()); PACKET];
         for s in 0..spp {
+            clock.begin_packet();
             for (k, ray) in rays[..n].iter_mut().enumerate() {
                 let (x, y) = pixel(k);
                 *ray = camera.ray(x, y, r2_point(s, shifts[k]));
             }
             intersect.intersect_packet(&rays[..n], |k, hit, work| {
+                clock.lap(Phase::Camera);
                 let (x, y) = pixel(k);
                 let mut sampler = Sampler::new(x, y, s, seed);
                 works[k] += *work;
-                let c = self.ctx.sample(&rays[k], hit, work, &mut sampler, counters);
+                let c = self
+                    .ctx
+                    .sample_timed(&rays[k], hit, work, &mut sampler, counters, clock);
                 if all_finite([c]) {
                     sums[k] += c;
                 }
+                clock.lap(Phase::Shading);
             });
+            clock.end_packet();
         }
         let mut aovs = [Aov::default(); PACKET];
         if self.options.aovs {
+            clock.begin_packet();
             for (k, ray) in rays[..n].iter_mut().enumerate() {
                 let (x, y) = pixel(k);
                 *ray = camera.ray(x, y, DVec2::splat(0.5));
             }
             intersect.intersect_packet(&rays[..n], |k, hit, work| {
+                clock.lap(Phase::Camera);
                 aovs[k].record(hit);
                 works[k] += *work;
+                clock.lap(Phase::Film);
             });
+            clock.end_packet();
         }
+        clock.lap(Phase::Other);
         for k in 0..n {
             counters.work += works[k];
             aovs[k].cost = works[k].total() as f32 / self.camera_rays as f32;
             write(k, (sums[k] / f64::from(spp) * self.scale, aovs[k]));
         }
+        clock.lap(Phase::Film);
     }
 }
 
@@ -655,6 +713,56 @@ material = "porcelain"
                     assert_eq!(bits(film.color[i]), bits(expected), "{at}");
                     assert_eq!(film.aov[i], aov, "{at}");
                 });
+            }
+        }
+    }
+
+    /// A timed render is the untimed one, bit for bit (film, AOVs and counters), for the
+    /// path tracer with AOVs and for a one-sample view, at 1 and 2 threads; its phases are
+    /// non-negative, sum to the tiles' total and give camera rays time.
+    #[test]
+    fn timing_changes_nothing() {
+        let scene = Scene::embedded_default().unwrap();
+        let mut scene = scene;
+        (scene.camera.width, scene.camera.height) = (40, 24);
+        let accel = Accel::for_scene(&scene, &AccelOptions::default());
+        for (integrator, spp, aovs) in [
+            (IntegratorKind::Shaded, 3, true),
+            (IntegratorKind::Ao, 1, false),
+        ] {
+            let options = RenderOptions {
+                integrator,
+                spp,
+                aovs,
+                seed: 3,
+                ..RenderOptions::default()
+            };
+            for threads in [1, 2] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let (film, counters) = pool.install(|| render(&scene, &accel, &options));
+                let (timed, timed_counters, times) =
+                    pool.install(|| render_timed(&scene, &accel, &options));
+                let bits = |f: &Film| -> Vec<[u64; 3]> {
+                    f.color
+                        .iter()
+                        .map(|c| c.to_array().map(f64::to_bits))
+                        .collect()
+                };
+                assert_eq!(bits(&film), bits(&timed), "{integrator:?} {threads}");
+                assert_eq!(film.aov, timed.aov, "{integrator:?} {threads}");
+                assert_eq!(counters, timed_counters, "{integrator:?} {threads}");
+                let phases = Phase::ALL.map(|p| times.seconds(p));
+                assert!(phases.iter().all(|&s| s >= 0.0), "{phases:?}");
+                let sum: f64 = phases.iter().sum();
+                // Each phase is a ratio of nanosecond sums: equal to the total up to the
+                // rounding of six f64 products (relative 1e-12 is ~10⁴ times that).
+                assert!((sum - times.total_seconds()).abs() <= 1e-12 * sum.max(1.0));
+                assert!(times.seconds(Phase::Camera) > 0.0, "{times:?}");
+                let (timed_packets, packets) = times.packets();
+                assert!(timed_packets > 0 && timed_packets < packets, "{times:?}");
             }
         }
     }

@@ -7,6 +7,8 @@ use std::time::Duration;
 
 use patchtrace_patch::Work;
 
+use crate::phases::PhaseTimes;
+
 /// Rays traced, by kind.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RayCounts {
@@ -88,6 +90,8 @@ pub struct Stats {
     pub write: Duration,
     /// Rays and intersection work, summed over tiles.
     pub counters: RenderCounters,
+    /// Where the render's time went, if it was timed ([`crate::render::render_timed`]).
+    pub phases: Option<PhaseTimes>,
     /// Bytes of prepared geometry ([`crate::Accel::geometry_bytes`]).
     pub geometry_bytes: usize,
     /// Bytes of the acceleration structure ([`crate::Accel::bvh_bytes`]).
@@ -144,6 +148,13 @@ impl fmt::Display for Stats {
             ("Write", self.write),
         ] {
             row(f, name, format!("{:.3} s", d.as_secs_f64()))?;
+        }
+        if let Some(phases) = &self.phases {
+            write!(f, "{phases}")?;
+            // Tiles' time against the threads' time: the rest is waiting (the tail of the
+            // render, when fewer tiles than threads are left) and scheduling.
+            let threads = self.render.as_secs_f64() * self.threads as f64;
+            writeln!(f, "    {:<34}{threads:>10.3}", "render wall time x threads")?;
         }
         let r = &self.counters.rays;
         writeln!(f, "  Rays")?;

@@ -14,8 +14,8 @@ use std::time::{Duration, Instant};
 use anyhow::{Context as _, bail};
 use patchtrace_render::scene::animation::Animation;
 use patchtrace_render::{
-    Accel, AccelOptions, Film, Format, IntegratorKind, Progress, RenderCounters, RenderOptions,
-    Scene, Stats, TILE, crop_window, render,
+    Accel, AccelOptions, Film, Format, IntegratorKind, PhaseTimes, Progress, RenderCounters,
+    RenderOptions, Scene, Stats, TILE, crop_window, render, render_timed,
 };
 
 use crate::cli::RenderArgs;
@@ -67,6 +67,8 @@ struct Rendered {
     accel: Accel,
     film: Film,
     counters: RenderCounters,
+    /// With `--stats`: where the render's time went.
+    phases: Option<PhaseTimes>,
     build: Duration,
     render: Duration,
 }
@@ -90,7 +92,7 @@ fn render_frame(args: &RenderArgs, job: &Job) -> anyhow::Result<()> {
         .check(accel_options.method.name(), &estimate)?;
     let load = start.elapsed();
 
-    let rendered = pool.install(|| build_and_render(&scene, &accel_options, &options));
+    let rendered = pool.install(|| build_and_render(&scene, &accel_options, &options, args.stats));
 
     let t = Instant::now();
     temporary_files().write_image(&rendered.film, tag, &job.output)?;
@@ -203,21 +205,30 @@ fn window(
     }
 }
 
-/// Builds the acceleration structure and renders (in the calling rayon pool).
+/// Builds the acceleration structure and renders (in the calling rayon pool), timing the
+/// render's phases if `timed` (the same image either way).
 fn build_and_render(
     scene: &Scene,
     accel_options: &AccelOptions,
     options: &RenderOptions,
+    timed: bool,
 ) -> Rendered {
     let t = Instant::now();
     let accel = Accel::for_scene(scene, accel_options);
     let build = t.elapsed();
     let t = Instant::now();
-    let (film, counters) = render(scene, &accel, options);
+    let (film, counters, phases) = if timed {
+        let (film, counters, phases) = render_timed(scene, &accel, options);
+        (film, counters, Some(phases))
+    } else {
+        let (film, counters) = render(scene, &accel, options);
+        (film, counters, None)
+    };
     Rendered {
         accel,
         film,
         counters,
+        phases,
         build,
         render: t.elapsed(),
     }
@@ -247,6 +258,7 @@ fn stats(
         render: rendered.render,
         write,
         counters: rendered.counters,
+        phases: rendered.phases,
         geometry_bytes: accel.geometry_bytes(),
         bvh_bytes: accel.bvh_bytes(),
         estimated_bytes: None,
