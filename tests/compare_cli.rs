@@ -112,3 +112,146 @@ fn compare_and_bench_refuse_a_method_over_the_memory_budget() {
         "{text}"
     );
 }
+
+mod support;
+
+/// `compare --convergence` at a tiny size: the JSON report holds the series of every
+/// method, whose relative MSE falls as the samples rise (variance ∝ 1/spp: expected ×0.27
+/// from 1 to 4 spp and ×0.29 from 4 to 16 against a 256-spp reference, so ×0.6 is far from
+/// the noise of the estimate); the plot is a PNG of the requested size that is not one
+/// colour; the baseline's curves can be overlaid.
+#[test]
+fn convergence_reports_falling_error_and_plots_it() {
+    let dir = support::temp_dir("convergence");
+    let run = |args: &[&str]| support::patchtrace_in(args, &dir);
+    let common = [
+        "compare",
+        "--convergence",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--methods",
+        "tessellation,subdivision",
+        "--reference-spp",
+        "256",
+        "--spp",
+        "1,4,16",
+        "--repeat",
+        "1",
+        "--threads",
+        "2",
+        "--quiet",
+    ];
+    let out = run(&[&common[..], &["--json-file", "c.json", "--plot", "c.png"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("relMSE"), "{table}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("c.json")).unwrap()).unwrap();
+    assert_eq!(report["reference"]["spp"], 256);
+    assert_eq!(report["reference"]["method"], "tessellation");
+    let methods = report["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 2);
+    for m in methods {
+        let points = m["points"].as_array().unwrap();
+        let spp: Vec<u64> = points.iter().map(|p| p["spp"].as_u64().unwrap()).collect();
+        assert_eq!(spp, [1, 4, 16]);
+        let errors: Vec<f64> = points
+            .iter()
+            .map(|p| p["rel_mse"].as_f64().unwrap())
+            .collect();
+        assert!(errors[0] > 0.0, "{errors:?}");
+        for w in errors.windows(2) {
+            assert!(w[1] < 0.6 * w[0], "{}: {errors:?}", m["method"]);
+        }
+        assert!(points.iter().all(|p| p["seconds"].as_f64().unwrap() > 0.0));
+    }
+
+    let png = image::open(dir.join("c.png")).unwrap().to_rgb8();
+    assert_eq!(png.dimensions(), (800, 600));
+    let first = *png.get_pixel(0, 0);
+    assert!(png.pixels().any(|p| *p != first), "the plot is one colour");
+
+    let out = run(&[
+        &common[..],
+        &[
+            "--plot",
+            "b.png",
+            "--plot-size",
+            "300x200",
+            "--baseline",
+            "c.json",
+        ],
+    ]
+    .concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let png = image::open(dir.join("b.png")).unwrap().to_rgb8();
+    assert_eq!(png.dimensions(), (300, 200));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Bad convergence options stop compare with an error naming what is wrong, before any
+/// render, and leave no file behind.
+#[test]
+fn convergence_refuses_bad_options_and_writes_nothing() {
+    let dir = support::temp_dir("convergence-bad");
+    std::fs::write(dir.join("old.json"), "{\"not\": \"a report\"}").unwrap();
+    let base = [
+        "compare",
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "--json-file",
+        "out.json",
+    ];
+    for (extra, expected) in [
+        (&["--convergence", "--plot", "p.gif"][..], "expected a .png"),
+        (
+            &["--convergence", "--plot", "p.png", "--plot-size", "20x20"][..],
+            "plot size 20x20",
+        ),
+        (
+            &["--convergence", "--plot", "p.png", "--plot-size", "wide"][..],
+            "expected WxH",
+        ),
+        (
+            &["--convergence", "--plot", "p.png", "--baseline", "old.json"][..],
+            "--baseline old.json: not a report",
+        ),
+        (
+            &[
+                "--convergence",
+                "--plot",
+                "p.png",
+                "--baseline",
+                "none.json",
+            ][..],
+            "cannot read none.json",
+        ),
+        (&["--convergence", "--spp", "0"][..], "--spp"),
+        (&["--convergence", "--against", "reference"][..], "oracle"),
+        (&["--plot", "p.png"][..], "--convergence"),
+        (
+            &["--convergence", "--plot", "missing/p.png"][..],
+            "does not exist",
+        ),
+    ] {
+        let out = support::patchtrace_in(&[&base[..], extra].concat(), &dir);
+        assert!(!out.status.success(), "{extra:?} succeeded");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expected), "{extra:?}: {err}");
+        assert!(!err.contains("panicked"), "{extra:?}: {err}");
+        assert_eq!(support::entries(&dir), ["old.json"], "{extra:?}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

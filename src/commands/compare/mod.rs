@@ -12,8 +12,10 @@
 //! a bug common to both would cancel out; the oracle is slow (no culling) but independent.
 
 mod accuracy;
+mod convergence;
 mod images;
 mod picture;
+mod plot;
 mod report;
 mod table;
 mod trace;
@@ -60,6 +62,9 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     let camera = &mut scene.camera;
     (camera.width, camera.height) = args.size.size((camera.width, camera.height), args.quick);
     let pool = worker_pool(args.threads)?;
+    if args.convergence.convergence {
+        return convergence::run(args, &scene, scene_name, &pool);
+    }
     let (methods, against) = rows_to_run(args);
     // Refused before anything is traced or written: every method's estimate against the budget.
     let budget = args.accel.budget(scene.max_memory);
@@ -198,6 +203,7 @@ mod tests {
             quick: false,
             threads: None,
             quiet: true,
+            convergence: Default::default(),
         };
         let (methods, against) = rows_to_run(&args);
         assert_eq!(against, subdivision);
