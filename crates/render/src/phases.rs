@@ -18,6 +18,11 @@
 //!   Every packet's duration is then split in the proportions the timed packets show: the
 //!   ratio estimate `phase = Σ packets × Σ timed phase / Σ timed packets`.
 //!
+//! Each interval between two reads holds one read's own cost, measured once per render
+//! (the fastest of a few batches of reads) and subtracted from every interval (down to 0): a
+//! timed packet reads the clock ~8 times per path, which would otherwise add ~8 × 45 ns to
+//! a path of ~2 µs and lean the split towards the phases read most often.
+//!
 //! Which packets are timed depends only on their position in their tile (a counter that
 //! rotates through the tile's blocks from one sample index to the next), never on the
 //! clock, so the choice is the same on every run and for every thread count; the times are
@@ -88,6 +93,8 @@ pub struct PhaseTimes {
     /// Packets timed phase by phase, and all packets.
     timed_packets: u64,
     all_packets: u64,
+    /// The cost of one clock read subtracted from every interval, in nanoseconds.
+    read_ns: u64,
 }
 
 impl PhaseTimes {
@@ -116,6 +123,11 @@ impl PhaseTimes {
     pub fn packets(&self) -> (u64, u64) {
         (self.timed_packets, self.all_packets)
     }
+
+    /// The cost of one clock read, in nanoseconds, as measured and subtracted.
+    pub fn read_ns(&self) -> u64 {
+        self.read_ns
+    }
 }
 
 impl AddAssign for PhaseTimes {
@@ -127,6 +139,7 @@ impl AddAssign for PhaseTimes {
         self.packets += o.packets;
         self.timed_packets += o.timed_packets;
         self.all_packets += o.all_packets;
+        self.read_ns = self.read_ns.max(o.read_ns);
     }
 }
 
@@ -137,8 +150,9 @@ impl fmt::Display for PhaseTimes {
         let (timed, all) = self.packets();
         writeln!(
             f,
-            "  Render phases (thread seconds; {timed} of {all} packets timed phase by phase)"
+            "  Render phases (thread seconds; {timed} of {all} packets timed phase by phase,"
         )?;
+        writeln!(f, "  less {} ns per clock read)", self.read_ns)?;
         writeln!(f, "    {:<34}{:>10}{:>8}", "phase", "seconds", "share")?;
         for phase in Phase::ALL {
             let s = self.seconds(phase);
@@ -151,9 +165,13 @@ impl fmt::Display for PhaseTimes {
 
 /// Told of the render loop's phases (see the [module](self)). Every call is a point in
 /// time: the time since the previous point belongs to the phase the call names.
-pub(crate) trait Clock: Default {
+pub(crate) trait Clock {
     /// What a tile's clock gathered.
     type Times: Default + Send + Merge;
+    /// Measures what the clocks of one render share (the cost of a read), once per render.
+    fn calibrate() -> u64;
+    /// A tile's clock, given [`Clock::calibrate`]'s figure.
+    fn new(calibration: u64) -> Self;
     /// The tile begins.
     fn start(&mut self);
     /// A packet begins (the time before it is [`Phase::Other`]).
@@ -195,6 +213,14 @@ impl Merge for NoTimes {
 impl Clock for NoClock {
     type Times = NoTimes;
     #[inline(always)]
+    fn calibrate() -> u64 {
+        0
+    }
+    #[inline(always)]
+    fn new(_: u64) -> Self {
+        NoClock
+    }
+    #[inline(always)]
     fn start(&mut self) {}
     #[inline(always)]
     fn begin_packet(&mut self) {}
@@ -220,33 +246,53 @@ pub(crate) struct PhaseTimer {
     timed: bool,
     /// Packets begun in this tile.
     count: u32,
-}
-
-impl Default for PhaseTimer {
-    fn default() -> Self {
-        Self {
-            times: PhaseTimes::default(),
-            last: Instant::now(),
-            packet: None,
-            timed: false,
-            count: 0,
-        }
-    }
+    /// Sum of the current packet's intervals, if it is timed.
+    packet_sum: u64,
 }
 
 impl PhaseTimer {
-    /// Reads the clock: the time since the last point, in nanoseconds.
+    /// Reads the clock: the time since the last point, in nanoseconds, less the cost of
+    /// one read.
     #[inline]
     fn read(&mut self) -> (Instant, u64) {
         let now = Instant::now();
         let ns = now.duration_since(self.last).as_nanos() as u64;
         self.last = now;
-        (now, ns)
+        (now, ns.saturating_sub(self.times.read_ns))
     }
 }
 
 impl Clock for PhaseTimer {
     type Times = PhaseTimes;
+
+    /// The fastest of 5 batches of 200 reads (~50 µs in all), per read.
+    fn calibrate() -> u64 {
+        (0..5)
+            .map(|_| {
+                let start = Instant::now();
+                let mut last = start;
+                for _ in 0..200 {
+                    last = std::hint::black_box(Instant::now());
+                }
+                last.duration_since(start).as_nanos() as u64 / 200
+            })
+            .min()
+            .unwrap_or(0)
+    }
+
+    fn new(read_ns: u64) -> Self {
+        Self {
+            times: PhaseTimes {
+                read_ns,
+                ..PhaseTimes::default()
+            },
+            last: Instant::now(),
+            packet: None,
+            timed: false,
+            count: 0,
+            packet_sum: 0,
+        }
+    }
 
     fn start(&mut self) {
         self.last = Instant::now();
@@ -264,6 +310,7 @@ impl Clock for PhaseTimer {
         self.count += 1;
         self.times.all_packets += 1;
         self.times.timed_packets += u64::from(self.timed);
+        self.packet_sum = 0;
     }
 
     #[inline]
@@ -272,10 +319,13 @@ impl Clock for PhaseTimer {
             return;
         };
         let (now, ns) = self.read();
-        if self.timed {
+        self.times.packets += if self.timed {
             self.times.timed[Phase::Other as usize] += ns;
-        }
-        self.times.packets += now.duration_since(begun).as_nanos() as u64;
+            self.packet_sum + ns
+        } else {
+            // One read's cost lies between the packet's first and last read.
+            (now.duration_since(begun).as_nanos() as u64).saturating_sub(self.times.read_ns)
+        };
         self.timed = false;
     }
 
@@ -285,6 +335,7 @@ impl Clock for PhaseTimer {
             Some(_) if self.timed => {
                 let (_, ns) = self.read();
                 self.times.timed[phase as usize] += ns;
+                self.packet_sum += ns;
             }
             Some(_) => {}
             None => {
@@ -329,7 +380,7 @@ mod tests {
     /// sample index advances.
     #[test]
     fn timed_packets_rotate_through_blocks() {
-        let mut clock = PhaseTimer::default();
+        let mut clock = PhaseTimer::new(PhaseTimer::calibrate());
         clock.start();
         let mut blocks = Vec::new();
         for c in 0..8 * 64 {

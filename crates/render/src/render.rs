@@ -199,6 +199,7 @@ fn render_tiles<C: Clock>(
     );
 
     let ctx = Context::for_scene(scene, accel, options.integrator);
+    let calibration = C::calibrate();
 
     let tile_count = (wx1 - wx0).div_ceil(TILE) as u64 * (wy1 - wy0).div_ceil(TILE) as u64;
     let progress = options.progress.as_deref();
@@ -234,8 +235,15 @@ fn render_tiles<C: Clock>(
                     let tx = wx0 + column as u32 * TILE;
                     let tile = [tx, (tx + TILE).min(wx1), ty, (ty + TILE).min(wy1)];
                     let mut pixels = TilePixels { colors, aovs };
-                    let c =
-                        render_tile::<C>(&ctx, options, tile, &footprints, exposure, &mut pixels);
+                    let c = render_tile(
+                        &ctx,
+                        options,
+                        tile,
+                        &footprints,
+                        exposure,
+                        &mut pixels,
+                        C::new(calibration),
+                    );
                     if let Some(progress) = progress {
                         progress.tile_done();
                     }
@@ -349,8 +357,8 @@ fn render_tile<C: Clock>(
     footprints: &[Footprint],
     exposure: f64,
     pixels: &mut TilePixels,
+    mut clock: C,
 ) -> (RenderCounters, C::Times) {
-    let mut clock = C::default();
     clock.start();
     let rect = [x0, x1, y0, y1].map(f64::from);
     let may_hit = footprints.iter().any(|f| f.may_meet(rect));
