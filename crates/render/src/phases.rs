@@ -1,13 +1,13 @@
 //! Where a render's time goes, phase by phase, for `render --stats`.
 //!
-//! The render loop is generic over a [`Clock`]: [`NoClock`], a zero-sized type whose calls
-//! compile to nothing, for ordinary renders, and [`PhaseTimer`] for renders that report
+//! The render loop is generic over a `Clock`: `NoClock`, a zero-sized type whose calls
+//! compile to nothing, for ordinary renders, and `PhaseTimer` for renders that report
 //! their phases. Neither changes what is computed (the clock is read, never consulted), so
 //! images are bit-identical with and without timing.
 //!
-//! Reading [`Instant`] costs ~45 ns on the machine the figures of `docs/performance.md` come
-//! from, as much as a sixth of a shadow ray: timing every ray would cost seconds and shift
-//! the shares it measures. So [`PhaseTimer`] times in two levels:
+//! Reading [`Instant`] costs ~30 ns on the machine the figures of `docs/performance.md` come
+//! from, a tenth of a shadow ray: timing every ray of the default render would add ~3 s of
+//! thread time and shift the shares it measures. So `PhaseTimer` times in two levels:
 //!
 //! - **everything outside packets** (a tile's setup, the film writes after a block) and
 //!   **every packet's duration** (one packet is one sample index of a block of up to 32
@@ -21,7 +21,7 @@
 //! Each interval between two reads holds one read's own cost, measured once per render
 //! (the fastest of a few batches of reads) and subtracted from every interval (down to 0): a
 //! timed packet reads the clock ~8 times per path, which would otherwise add ~8 × 45 ns to
-//! a path of ~2 µs and lean the split towards the phases read most often.
+//! a path of ~2 µs of thread time and lean the split towards the phases read most often.
 //!
 //! Which packets are timed depends only on their position in their tile (a counter that
 //! rotates through the tile's blocks from one sample index to the next), never on the
@@ -32,9 +32,10 @@ use std::fmt;
 use std::ops::AddAssign;
 use std::time::Instant;
 
-/// One packet in this many is timed phase by phase. At 32 the timed packets' extra clock
-/// reads cost < 1 % of the default render (measured in `docs/performance.md`), and the
-/// default render still times ~12 000 packets, spread over every tile.
+/// One packet in this many is timed phase by phase. At 32 all the clock reads of the
+/// default render cost ~0.5 % of it (4.2 M reads × 30 ns; too little to see against the
+/// ±2 % spread of its times, `docs/performance.md`), and it still times 12 288 packets,
+/// spread over every tile.
 pub const SAMPLED_PACKETS: u32 = 32;
 
 /// A phase of the render loop.
@@ -52,7 +53,8 @@ pub enum Phase {
     Shading,
     /// Writing pixels (colour and AOVs) into the film.
     Film,
-    /// The rest of the tile loop: tile setup, samplers' shifts, per-pixel sums.
+    /// The rest of the tile loop: tile setup, the per-pixel shifts of the sample sequence,
+    /// what a packet does after its last ray's sample.
     Other,
 }
 
