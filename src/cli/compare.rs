@@ -53,7 +53,7 @@ pub struct CompareArgs {
 pub struct ConvergenceArgs {
     /// Measure convergence of the path tracer instead: relative MSE against a reference
     /// image, against render time, at a series of samples per pixel, per method (see
-    /// docs/performance.md).
+    /// docs/benchmarking.md).
     #[arg(long)]
     pub convergence: bool,
     /// Samples per pixel of the reference image [default: 64 × the scene's].
