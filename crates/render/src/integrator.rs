@@ -386,7 +386,7 @@ impl<'a> Context<'a> {
             if ls.wi.dot(ng) <= 0.0 {
                 continue;
             }
-            let f = material.eval(wo, ls.wi, ns);
+            let (f, bsdf_pdf) = material.eval_and_pdf(wo, ls.wi, ns);
             if f == Color::ZERO {
                 continue;
             }
@@ -401,7 +401,7 @@ impl<'a> Context<'a> {
                 let weight = if light.is_delta() {
                     1.0
                 } else {
-                    power_heuristic(light.pdf(h.point, ls.wi), material.pdf(wo, ls.wi, ns))
+                    power_heuristic(light.pdf(h.point, ls.wi), bsdf_pdf)
                 };
                 path.radiance += path.throughput * f * ls.weight * weight;
             }

@@ -130,16 +130,36 @@ fn sample_blinn_phong(e: f64, n: DVec3, u: DVec2) -> DVec3 {
     to_world(DVec3::new(sin_h * phi.cos(), sin_h * phi.sin(), cos_h), n)
 }
 
-/// The microfacet reflection f·cos θᵢ for directions around `n`, with the bounded
-/// denominator 4·max(cos θᵢ, cos θₒ) (Kelemen and Szirmay-Kalos, Eurographics 2001) in place
-/// of a shadowing term.
-fn microfacet_reflection(e: f64, fresnel: Color, wo: DVec3, wi: DVec3, n: DVec3) -> Color {
-    let (cos_o, cos_i) = (wo.dot(n), wi.dot(n));
-    if cos_o <= 0.0 || cos_i <= 0.0 {
-        return Color::ZERO;
+/// The Blinn–Phong lobe of exponent `e` around `n` for one pair of directions: the half
+/// vector h, cos θₕ and D(h).
+struct Lobe {
+    h: DVec3,
+    cos_h: f64,
+    d: f64,
+}
+
+impl Lobe {
+    fn new(e: f64, wo: DVec3, wi: DVec3, n: DVec3) -> Self {
+        let h = (wo + wi).normalize();
+        let cos_h = h.dot(n);
+        Self {
+            h,
+            cos_h,
+            d: blinn_phong_d(e, cos_h),
+        }
     }
-    let h = (wo + wi).normalize();
-    fresnel * (blinn_phong_d(e, h.dot(n)) * cos_i / (4.0 * cos_o.max(cos_i)))
+
+    /// The microfacet reflection f·cos θᵢ with Fresnel factor `fresnel`, with the bounded
+    /// denominator 4·max(cos θᵢ, cos θₒ) (Kelemen and Szirmay-Kalos, Eurographics 2001) in
+    /// place of a shadowing term (cos θₒ, cos θᵢ > 0).
+    fn reflection(&self, fresnel: Color, cos_o: f64, cos_i: f64) -> Color {
+        fresnel * (self.d * cos_i / (4.0 * cos_o.max(cos_i)))
+    }
+
+    /// The density of wi when h is sampled with density D(h) cos θₕ: D cos θₕ / (4 wo·h).
+    fn pdf(&self, wo: DVec3) -> f64 {
+        self.d * self.cos_h / (4.0 * wo.dot(self.h)).max(f64::MIN_POSITIVE)
+    }
 }
 
 impl Material {
@@ -178,61 +198,48 @@ impl Material {
 
     /// f(wo, wi)·cos θᵢ for light sampling (zero for delta lobes).
     pub fn eval(&self, wo: DVec3, wi: DVec3, n: DVec3) -> Color {
-        let cos_i = wi.dot(n);
-        if cos_i <= 0.0 || wo.dot(n) <= 0.0 {
-            return Color::ZERO;
-        }
-        match *self {
-            Material::Diffuse { albedo } => albedo * (cos_i / PI),
-            Material::Glossy {
-                albedo,
-                roughness,
-                ior,
-            } => {
-                let f = schlick(Color::splat(dielectric_f0(ior)), wo.dot(n)).x;
-                let e = phong_exponent(roughness.max(MIRROR_ROUGHNESS));
-                albedo * ((1.0 - f) * cos_i / PI)
-                    + microfacet_reflection(e, Color::splat(f), wo, wi, n)
-            }
-            Material::Metal { color, roughness } => {
-                if roughness < MIRROR_ROUGHNESS {
-                    return Color::ZERO;
-                }
-                let h = (wo + wi).normalize();
-                let f = schlick(color, wo.dot(h));
-                microfacet_reflection(phong_exponent(roughness), f, wo, wi, n)
-            }
-            Material::Glass { .. } => Color::ZERO,
-        }
+        self.eval_and_pdf(wo, wi, n).0
     }
 
     /// The density (solid angle) with which [`Material::sample`] picks `wi`, for multiple
     /// importance sampling; 0 for delta lobes.
     pub fn pdf(&self, wo: DVec3, wi: DVec3, n: DVec3) -> f64 {
+        self.eval_and_pdf(wo, wi, n).1
+    }
+
+    /// [`Material::eval`] and [`Material::pdf`] together: light sampling needs both for the
+    /// same pair of directions, and they share the half vector and the Blinn–Phong
+    /// distribution D(h), whose `powf` is the costliest step of shading.
+    pub fn eval_and_pdf(&self, wo: DVec3, wi: DVec3, n: DVec3) -> (Color, f64) {
         let (cos_o, cos_i) = (wo.dot(n), wi.dot(n));
-        if cos_o <= 0.0 || cos_i <= 0.0 {
-            return 0.0;
+        if cos_i <= 0.0 || cos_o <= 0.0 {
+            return (Color::ZERO, 0.0);
         }
-        let lobe = |e: f64| {
-            let h = (wo + wi).normalize();
-            let cos_h = h.dot(n);
-            blinn_phong_d(e, cos_h) * cos_h / (4.0 * wo.dot(h)).max(f64::MIN_POSITIVE)
-        };
         match *self {
-            Material::Diffuse { .. } => cos_i / PI,
-            Material::Glossy { roughness, ior, .. } => {
+            Material::Diffuse { albedo } => (albedo * (cos_i / PI), cos_i / PI),
+            Material::Glossy {
+                albedo,
+                roughness,
+                ior,
+            } => {
                 let f = schlick(Color::splat(dielectric_f0(ior)), cos_o).x;
+                let coat = Lobe::new(phong_exponent(roughness.max(MIRROR_ROUGHNESS)), wo, wi, n);
+                let value = albedo * ((1.0 - f) * cos_i / PI)
+                    + coat.reflection(Color::splat(f), cos_o, cos_i);
+                // A mirror coat is a delta lobe: sampling picks wi there with density 0.
                 let spec = if roughness < MIRROR_ROUGHNESS {
                     0.0
                 } else {
-                    lobe(phong_exponent(roughness))
+                    coat.pdf(wo)
                 };
-                (1.0 - f) * cos_i / PI + f * spec
+                (value, (1.0 - f) * cos_i / PI + f * spec)
             }
-            Material::Metal { roughness, .. } if roughness >= MIRROR_ROUGHNESS => {
-                lobe(phong_exponent(roughness))
+            Material::Metal { color, roughness } if roughness >= MIRROR_ROUGHNESS => {
+                let lobe = Lobe::new(phong_exponent(roughness), wo, wi, n);
+                let f = schlick(color, wo.dot(lobe.h));
+                (lobe.reflection(f, cos_o, cos_i), lobe.pdf(wo))
             }
-            Material::Metal { .. } | Material::Glass { .. } => 0.0,
+            Material::Metal { .. } | Material::Glass { .. } => (Color::ZERO, 0.0),
         }
     }
 
