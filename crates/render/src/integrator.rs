@@ -285,11 +285,14 @@ impl<'a> Context<'a> {
             if let Some((t, le)) = light.intersect(ray.origin, ray.dir)
                 && t < t_geometry
             {
-                let weight = match path.emitter {
-                    Some((p, bsdf_pdf)) if bsdf_pdf > 0.0 => {
-                        power_heuristic(bsdf_pdf, light.pdf(p, ray.dir))
-                    }
-                    _ => 1.0,
+                let weight = match &path.emitter {
+                    Some(bounce) => match bounce.bsdf_pdf() {
+                        bsdf_pdf if bsdf_pdf > 0.0 => {
+                            power_heuristic(bsdf_pdf, light.pdf(bounce.point, ray.dir))
+                        }
+                        _ => 1.0,
+                    },
+                    None => 1.0,
                 };
                 path.radiance += path.throughput * le * weight;
             }
@@ -354,12 +357,14 @@ impl<'a> Context<'a> {
         path.depth += 1;
         // The BSDF-sampled direction may reach an area light before any geometry: its
         // share of the power heuristic (all of it after a delta lobe).
-        let bsdf_pdf = if bs.specular {
-            0.0
-        } else {
-            material.pdf(wo, bs.wi, ns)
-        };
-        path.emitter = Some((h.point, bsdf_pdf));
+        path.emitter = Some(Bounce {
+            point: h.point,
+            density: if bs.specular {
+                None
+            } else {
+                Some((material.clone(), wo, bs.wi, ns))
+            },
+        });
         survives_roulette(path, sampler)
     }
 
@@ -417,10 +422,29 @@ struct PathState {
     ray: Ray,
     /// Bounces so far.
     depth: u32,
-    /// After a bounce: where it left from and the BSDF density of its direction (0 for
-    /// delta lobes and for the camera ray, which light sampling cannot reproduce).
-    emitter: Option<(DVec3, f64)>,
+    /// After a bounce: where it left from and how to find the BSDF density of its
+    /// direction (`None` for the camera ray, which light sampling cannot reproduce).
+    emitter: Option<Bounce>,
     after_diffuse: bool,
+}
+
+/// The vertex a bounce ray left and what its direction's BSDF density is computed from: the
+/// density weighs a light the ray reaches against light sampling, and few bounce rays
+/// reach one, so it is computed only then (it costs a `powf` for the glossy lobes).
+struct Bounce {
+    point: DVec3,
+    /// The material as sampled (regularised or not) with wo, wi and the shading normal;
+    /// `None` after a delta lobe, whose density light sampling cannot reproduce.
+    density: Option<(Material, DVec3, DVec3, DVec3)>,
+}
+
+impl Bounce {
+    /// The BSDF density of the bounce's direction (0 after a delta lobe).
+    fn bsdf_pdf(&self) -> f64 {
+        self.density
+            .as_ref()
+            .map_or(0.0, |(material, wo, wi, ns)| material.pdf(*wo, *wi, *ns))
+    }
 }
 
 /// How a hit is shaded: its material, the outgoing direction and the geometric and shading
