@@ -32,6 +32,9 @@ pub struct RayFrame {
 
 impl RayFrame {
     /// The frame of `ray`; `None` for rays that cannot be traced (see [`Ray::is_valid`]).
+    // Inlined, so that the frame is built where the search keeps it (returned from a call,
+    // it was copied there by `memcpy`, ~30 instructions a ray).
+    #[inline]
     pub fn new(ray: &Ray) -> Option<Self> {
         if !ray.is_valid() {
             return None;
