@@ -27,6 +27,7 @@ use glam::{DVec2, DVec3};
 use crate::BezierPatch;
 
 pub use obj::write_obj;
+pub(crate) use obj::write_positions;
 pub use ply::{PlyEncoding, write_ply};
 pub(crate) use weld::Welder;
 

@@ -2,6 +2,8 @@
 
 use std::io::{self, BufWriter, Write};
 
+use glam::DVec3;
+
 use super::Mesh;
 use crate::float::Shortest;
 
@@ -43,15 +45,7 @@ pub fn write_obj(mesh: &Mesh, out: &mut impl Write) -> io::Result<()> {
         out,
         "# g patch_K: triangles of patch K (0-based, in model order)"
     )?;
-    for p in &mesh.positions {
-        writeln!(
-            out,
-            "v {} {} {}",
-            Shortest(p.x),
-            Shortest(p.y),
-            Shortest(p.z)
-        )?;
-    }
+    write_positions(&mut out, &mesh.positions)?;
     for uv in &mesh.uvs {
         writeln!(out, "vt {} {}", Shortest(uv.x), Shortest(uv.y))?;
     }
@@ -77,4 +71,19 @@ pub fn write_obj(mesh: &Mesh, out: &mut impl Write) -> io::Result<()> {
         writeln!(out, "f {a}/{ta}/{ta} {b}/{tb}/{tb} {c}/{tc}/{tc}")?;
     }
     out.flush()
+}
+
+/// One `v x y z` line per position, in the shortest decimal form that reads back bit for
+/// bit: the vertices of a mesh and the control points of OBJ Bézier surfaces alike.
+pub(crate) fn write_positions(out: &mut impl Write, positions: &[DVec3]) -> io::Result<()> {
+    for p in positions {
+        writeln!(
+            out,
+            "v {} {} {}",
+            Shortest(p.x),
+            Shortest(p.y),
+            Shortest(p.z)
+        )?;
+    }
+    Ok(())
 }

@@ -27,7 +27,7 @@ use glam::DVec3;
 
 use super::{ImportSummary, ModelError, ModelErrorKind, newell::index_vertices, too_many_patches};
 use crate::bpt::records::quote;
-use crate::float::Shortest;
+use crate::mesh::write_positions;
 use crate::{BezierPatch, MAX_DEGREE, MAX_PATCHES};
 
 mod statement;
@@ -257,15 +257,7 @@ pub fn write_obj_patches(patches: &[BezierPatch], out: &mut impl Write) -> io::R
     super::check_writable(patches, "OBJ", |p| p.degree_u() >= 1 && p.degree_v() >= 1)?;
     let (vertices, indices) = index_vertices(patches);
     let mut out = BufWriter::new(out);
-    for p in &vertices {
-        writeln!(
-            out,
-            "v {} {} {}",
-            Shortest(p.x),
-            Shortest(p.y),
-            Shortest(p.z)
-        )?;
-    }
+    write_positions(&mut out, &vertices)?;
     writeln!(out, "cstype bezier")?;
     let mut degrees = None;
     let mut first = 0;
