@@ -130,13 +130,7 @@ pub fn run(args: &BenchArgs, threads: &[u32]) -> anyhow::Result<()> {
         unique(&args.methods)
     };
     let base = embedded_scene(TEA_SET_SCENE, "teaset")?;
-    // The scene's objects, then its ground (see `Scene::objects`): the grid has no ground.
-    let tea_set: Vec<Object> = base
-        .objects
-        .iter()
-        .filter(|o| o.name != "ground")
-        .cloned()
-        .collect();
+    let tea_set = tea_set_objects(&base);
     let patches_per_set: usize = tea_set.iter().map(|o| o.patches.len()).sum();
     let render_options = render_options(args);
     let machine = machine();
@@ -307,6 +301,16 @@ fn embree_on_grid(
     Ok(())
 }
 
+/// The tea set's objects without its ground, which the grids leave out (the scene's
+/// objects come first, then its ground: see `Scene::objects`).
+fn tea_set_objects(base: &Scene) -> Vec<Object> {
+    base.objects
+        .iter()
+        .filter(|o| o.name != "ground")
+        .cloned()
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::embree::write_world_bpt;
@@ -325,12 +329,7 @@ mod tests {
     #[test]
     fn the_grid_embree_ref_reads_is_the_scaling_scene() {
         let base = embedded_scene(TEA_SET_SCENE, "teaset-grid-test").unwrap();
-        let tea_set: Vec<Object> = base
-            .objects
-            .iter()
-            .filter(|o| o.name != "ground")
-            .cloned()
-            .collect();
+        let tea_set = tea_set_objects(&base);
         let scene = tea_set_grid(&base, &tea_set, 2, 64, 48).unwrap();
         let expected: Vec<BezierPatch> = scene
             .objects
