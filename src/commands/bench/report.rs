@@ -241,10 +241,12 @@ pub fn fill_ratios(runs: &mut [Run], embree: &mut [EmbreeRun]) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    fn run(method: &str, threads: u32, mrays: f64) -> Run {
+    /// A run of `method` at `mrays` Mrays/s, everything else minimal (also for the table's
+    /// tests).
+    pub(crate) fn run(method: &str, threads: u32, mrays: f64) -> Run {
         Run {
             method: method.into(),
             threads,
@@ -267,7 +269,8 @@ mod tests {
         }
     }
 
-    fn embree(packet: u32, threads: u32, mrays: f64) -> EmbreeRun {
+    /// An embree-ref run with packets of `packet` at `mrays` Mrays/s.
+    pub(crate) fn embree(packet: u32, threads: u32, mrays: f64) -> EmbreeRun {
         EmbreeRun {
             packet,
             threads,

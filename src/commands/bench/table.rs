@@ -349,44 +349,20 @@ pub fn scaling_table(report: &ScalingReport) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::super::report::tests::{embree as sample_embree, run as sample_run};
     use super::super::report::{EmbreeRun, Run, machine};
     use super::*;
 
     #[test]
     fn a_different_view_is_flagged() {
         let run = |hits| Run {
-            method: "subdivision".into(),
-            threads: 1,
-            build_seconds: 0.0,
-            render_seconds: vec![1.0],
-            render_seconds_best: 1.0,
-            render_seconds_median: 1.0,
-            mrays_per_second_best: 1.0,
-            mrays_per_second_median: 1.0,
             rays: 10_000,
             hits: Some(hits),
-            work_per_ray: WorkPerRay::default(),
-            cap_hits: 0,
-            primitives: 1,
-            geometry_bytes: 1,
-            bvh_bytes: 1,
-            speedup: None,
-            ratio_to_embree_packet1: None,
-            ratio_to_embree_packet8: None,
+            ..sample_run("subdivision", 1, 1.0)
         };
         let embree = EmbreeRun {
-            packet: 1,
-            threads: 1,
-            reported_threads: Some(1),
-            triangles: None,
-            build_seconds: None,
-            geometry_bytes: None,
             hits: Some(5000),
-            trace_seconds: 1.0,
-            mrays_per_second: 1.0,
-            speedup: None,
-            ratio_to_embree_packet1: None,
-            ratio_to_embree_packet8: None,
+            ..sample_embree(1, 1, 1.0)
         };
         let report = |hits: u64| Report {
             scene: String::new(),
