@@ -38,7 +38,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     if threads.is_empty() {
         bail!("--threads names no thread count");
     }
-    check_json_directory(args)?;
+    if let Some(path) = &args.json {
+        crate::paths::check_writable(path)?;
+    }
     if let Some(binary) = &args.embree {
         if args.accel.tess_tolerance.is_some() {
             bail!(
@@ -126,26 +128,6 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     print!("{}", table::bench_table(&report));
     if let Some(path) = &args.json {
         write_json(path, &report)?;
-    }
-    Ok(())
-}
-
-/// An error if `--json`'s directory does not exist: found out now rather than after minutes
-/// of measuring.
-fn check_json_directory(args: &BenchArgs) -> anyhow::Result<()> {
-    let Some(path) = &args.json else {
-        return Ok(());
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        bail!(
-            "cannot write {}: {} is not a directory",
-            path.display(),
-            dir.display()
-        );
     }
     Ok(())
 }

@@ -8,7 +8,7 @@
 //! the reference ([`rel_mse`]) is reported with its time, as a table, as JSON and as a
 //! log–log plot.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context as _, bail};
@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 use super::plot::{Chart, Curve, PALETTE, lighter, render_png};
 use crate::cli::CompareArgs;
 use crate::interrupt::temporary_files;
+use crate::paths::check_writable;
 
 /// The ε of [`rel_mse`]: keeps near-black pixels from dominating the mean (an error of 0.01
 /// on a pixel of 0.001 would otherwise weigh 10⁸ times one on a pixel of 1). 0.01 is the
@@ -273,25 +274,6 @@ fn spp_series(given: &[u32], scene_spp: u32) -> Vec<u32> {
         .collect();
     series.push(scene_spp.max(1));
     series
-}
-
-/// An error unless `path`'s directory exists (checked before minutes of rendering).
-fn check_writable(path: &Path) -> anyhow::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if !dir.is_dir() {
-        bail!(
-            "{}: the directory {} does not exist",
-            path.display(),
-            dir.display()
-        );
-    }
-    if path.is_dir() {
-        bail!("{}: is a directory", path.display());
-    }
-    Ok(())
 }
 
 fn check_extension(path: &Path, ext: &str, flag: &str) -> anyhow::Result<()> {
